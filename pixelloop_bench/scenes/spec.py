@@ -1,0 +1,180 @@
+"""Scene specifications: the YAML files in envs/ that define every scene of the benchmark."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Literal
+
+from pixelloop_bench.config import ConfigError, load_dataclass, read_yaml, to_plain
+
+Split = Literal["benchmark", "validation", "train", "smoke", "user"]
+FURNITURE_SHAPES = (
+    "table",
+    "chair",
+    "cabinet",
+    "bookshelf",
+    "sofa",
+    "bed",
+    "desk",
+    "round_table",
+    "plant",
+    "floor_lamp",
+    "armchair",
+)
+
+
+def _check_range(name: str, pair: tuple[float, float], low: float = 0.0) -> None:
+    if not low <= pair[0] <= pair[1]:
+        raise ValueError(f"{name} must be [min, max] with {low} <= min <= max, got {list(pair)}")
+
+
+@dataclass(frozen=True)
+class LayoutSpec:
+    """Floor plan of a procedural building: rooms split from a footprint, doors, corridors."""
+
+    footprint: tuple[float, float]
+    corridor: Literal["none", "straight", "L"] = "straight"
+    corridor_width: float = 1.4
+    min_room: float = 2.4
+    max_room: float = 5.5
+    wall_height: float = 2.7
+    wall_thickness: float = 0.12
+    door_width: tuple[float, float] = (0.9, 1.2)
+    door_height: float = 2.1
+    min_cycles: int = 2
+
+    def __post_init__(self) -> None:
+        if min(self.footprint) <= 0:
+            raise ValueError(f"footprint must be positive, got {list(self.footprint)}")
+        if self.min_room <= 1.0:
+            raise ValueError(f"min_room must be > 1.0 m, got {self.min_room}")
+        if self.max_room < self.min_room:
+            raise ValueError(f"max_room ({self.max_room}) must be >= min_room ({self.min_room})")
+        if self.corridor != "none" and not 0.8 <= self.corridor_width <= 4.0:
+            raise ValueError(f"corridor_width must be in [0.8, 4.0] m, got {self.corridor_width}")
+        if not 0.02 <= self.wall_thickness <= 0.5:
+            raise ValueError(f"wall_thickness must be in [0.02, 0.5] m, got {self.wall_thickness}")
+        _check_range("door_width", self.door_width, low=0.6)
+        if not 1.6 <= self.door_height < self.wall_height:
+            raise ValueError(
+                f"door_height must be in [1.6, wall_height={self.wall_height}), "
+                f"got {self.door_height}"
+            )
+        if self.min_cycles < 0:
+            raise ValueError(f"min_cycles must be >= 0, got {self.min_cycles}")
+
+
+@dataclass(frozen=True)
+class FurnitureSpec:
+    """How many pieces to place, of which shapes, and how often a model is repeated."""
+
+    per_room: tuple[int, int] = (1, 4)
+    min_total: int = 0
+    shapes: tuple[str, ...] = FURNITURE_SHAPES
+    repeat_prob: float = 0.35
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.per_room[0] <= self.per_room[1]:
+            raise ValueError(
+                f"per_room must be [min, max] with 0 <= min <= max, got {self.per_room}"
+            )
+        unknown = sorted(set(self.shapes) - set(FURNITURE_SHAPES))
+        if unknown:
+            raise ValueError(
+                f"unknown furniture shape(s) {unknown}; known: {list(FURNITURE_SHAPES)}"
+            )
+        if not 0.0 <= self.repeat_prob <= 1.0:
+            raise ValueError(f"repeat_prob must be in [0, 1], got {self.repeat_prob}")
+
+
+@dataclass(frozen=True)
+class AppearanceSpec:
+    """Texture scale and the share of rooms that reuse another room's wall style (aliasing)."""
+
+    texel_size: float = 0.015
+    shared_style_prob: float = 0.3
+    decals: bool = True
+
+    def __post_init__(self) -> None:
+        if not 0.002 <= self.texel_size <= 0.1:
+            raise ValueError(f"texel_size must be in [0.002, 0.1] m, got {self.texel_size}")
+        if not 0.0 <= self.shared_style_prob <= 1.0:
+            raise ValueError(f"shared_style_prob must be in [0, 1], got {self.shared_style_prob}")
+
+
+@dataclass(frozen=True)
+class MeshSpec:
+    """A user mesh (.obj, .glb, .ply) turned into a scene."""
+
+    path: str
+    units: float = 1.0  # metres per mesh unit (0.01 for a mesh in centimetres)
+    up_axis: Literal["z", "y", "-y", "x", "-x", "-z"] = "z"
+    ground_height: float | None = None
+
+    def __post_init__(self) -> None:
+        if not self.units > 0:
+            raise ValueError(f"units must be > 0 (metres per mesh unit), got {self.units}")
+        if Path(self.path).suffix.lower() not in (".obj", ".glb", ".gltf", ".ply"):
+            raise ValueError(f"path must end in .obj, .glb, .gltf or .ply, got {self.path!r}")
+
+
+@dataclass(frozen=True)
+class NavSpec:
+    """Navigation grid settings (Habitat's default agent: radius 0.1 m, height 1.5 m)."""
+
+    cell_size: float = 0.05
+    agent_radius: float = 0.1
+    agent_height: float = 1.5
+
+    def __post_init__(self) -> None:
+        for name in ("cell_size", "agent_radius", "agent_height"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+
+
+@dataclass(frozen=True)
+class SceneSpec:
+    """One scene: procedural (seed + layout) or an imported mesh."""
+
+    name: str
+    split: Split
+    seed: int = 0
+    kind: Literal["procedural", "mesh"] = "procedural"
+    layout: LayoutSpec | None = None
+    furniture: FurnitureSpec = field(default_factory=FurnitureSpec)
+    appearance: AppearanceSpec = field(default_factory=AppearanceSpec)
+    mesh: MeshSpec | None = None
+    nav: NavSpec = field(default_factory=NavSpec)
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.name or not all(c.isalnum() or c in "_-" for c in self.name):
+            raise ValueError(f"name must be letters, digits, '_' or '-', got {self.name!r}")
+        if self.kind == "procedural" and self.layout is None:
+            raise ValueError("a procedural scene needs a 'layout' section")
+        if self.kind == "mesh" and self.mesh is None:
+            raise ValueError("a mesh scene needs a 'mesh' section")
+
+    def content_hash(self, generator_version: str) -> str:
+        """Hash of everything that determines the built scene."""
+        plain = to_plain(self)
+        if self.mesh is not None:  # the file's content, not where it happens to lie
+            plain["mesh"]["path"] = hashlib.sha256(Path(self.mesh.path).read_bytes()).hexdigest()
+        payload = json.dumps({"spec": plain, "generator": generator_version}, sort_keys=True)
+        return hashlib.sha256(payload.encode()).hexdigest()[:16]
+
+
+def load_spec(path: str | Path) -> SceneSpec:
+    """Load and validate a scene spec YAML; relative mesh paths resolve against the file."""
+    path = Path(path)
+    data = read_yaml(path)
+    spec = load_dataclass(SceneSpec, data, str(path))
+    if spec.mesh is not None and not Path(spec.mesh.path).is_absolute():
+        mesh_path = (path.parent / spec.mesh.path).resolve()
+        if not mesh_path.exists():
+            raise ConfigError(f"{path}: field 'mesh.path': no such file {mesh_path}")
+        spec = replace(spec, mesh=replace(spec.mesh, path=str(mesh_path)))
+    return spec
