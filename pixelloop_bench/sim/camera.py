@@ -98,3 +98,30 @@ def project(points_cam: np.ndarray, intr: Intrinsics) -> tuple[np.ndarray, np.nd
 def transform(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Apply a 4x4 rigid transform to (..., 3) points."""
     return points @ pose[:3, :3].T + pose[:3, 3]
+
+
+@dataclass(frozen=True)
+class SensorSettings:
+    """The RGB-D camera of the robot: resolution, field of view, mounting height."""
+
+    width: int = 160
+    height: int = 120
+    hfov: float = 90.0
+    camera_height: float = 0.9
+
+    def __post_init__(self) -> None:
+        if self.width <= 0 or self.height <= 0:
+            raise ValueError(f"image size must be positive, got {self.width}x{self.height}")
+        if not 0.0 < self.hfov < 180.0:
+            raise ValueError(f"hfov must be in (0, 180) degrees, got {self.hfov}")
+        if self.camera_height <= 0:
+            raise ValueError(f"camera_height must be > 0, got {self.camera_height}")
+
+    @property
+    def intrinsics(self) -> Intrinsics:
+        return Intrinsics.from_hfov(self.width, self.height, self.hfov)
+
+    @property
+    def tag(self) -> str:
+        """Short text identifying the settings, for cache keys and file names."""
+        return f"{self.width}x{self.height}-h{self.hfov:g}-c{self.camera_height:g}"

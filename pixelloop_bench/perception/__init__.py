@@ -1,0 +1,1 @@
+"""Perception backends: depth models and pixel correspondences between frames."""

@@ -1,0 +1,154 @@
+"""The episode protocol file: a versioned JSON schema, loaded with errors that name the episode
+and field that are wrong."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from pixelloop_bench.io import atomic_write_text
+from pixelloop_bench.sim.camera import SensorSettings
+
+SCHEMA_VERSION = 1
+
+
+class ProtocolError(ValueError):
+    """A protocol file is malformed or does not fit the scenes."""
+
+
+@dataclass(frozen=True)
+class Episode:
+    id: str
+    scene: str
+    scene_key: str
+    map_run: str
+    start_frame: int
+    start_pose: tuple[float, float, float]  # x, y, yaw
+    goal_frame: int
+    goal_pixel: tuple[int, int]  # u, v at the protocol's resolution
+    goal_position: tuple[float, float, float]
+    d0: float  # geodesic start-to-goal, metres
+    # (route length from the start frame to the goal frame, plus the goal frame's own geodesic
+    # distance to the goal) / d0: how much longer the way a map without loops leads is
+    detour_ratio: float
+
+    @property
+    def shortcut(self) -> bool:
+        """Episodes where a map without loops leads at least twice the shortest way."""
+        return self.detour_ratio >= 2.0
+
+
+@dataclass(frozen=True)
+class Protocol:
+    name: str
+    sensor: SensorSettings
+    success_radius: float
+    max_steps: int
+    episodes: tuple[Episode, ...]
+    generator: dict = field(default_factory=dict)
+    schema_version: int = SCHEMA_VERSION
+
+    def scenes(self) -> list[str]:
+        return sorted({e.scene for e in self.episodes})
+
+    def to_json(self) -> str:
+        data = {
+            "protocol": self.name,
+            "schema_version": self.schema_version,
+            "sensor": asdict(self.sensor),
+            "success_radius": self.success_radius,
+            "max_steps": self.max_steps,
+            "generator": self.generator,
+            "episodes": [asdict(e) for e in self.episodes],
+        }
+        return json.dumps(data, indent=1, sort_keys=True) + "\n"
+
+    def save(self, path: str | Path) -> None:
+        atomic_write_text(path, self.to_json())
+
+
+_EPISODE_TYPES = {
+    "id": str,
+    "scene": str,
+    "scene_key": str,
+    "map_run": str,
+    "start_frame": int,
+    "start_pose": (float, 3),
+    "goal_frame": int,
+    "goal_pixel": (int, 2),
+    "goal_position": (float, 3),
+    "d0": float,
+    "detour_ratio": float,
+}
+
+
+def load_protocol(path: str | Path) -> Protocol:
+    """Read a protocol file, checking its schema; ProtocolError names what is wrong."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except OSError as exc:
+        raise ProtocolError(f"{path}: cannot read ({exc.strerror})") from exc
+    except json.JSONDecodeError as exc:
+        raise ProtocolError(f"{path}: not valid JSON ({exc})") from exc
+    if not isinstance(data, dict):
+        raise ProtocolError(f"{path}: expected a JSON object")
+    version = data.get("schema_version")
+    if version != SCHEMA_VERSION:
+        raise ProtocolError(
+            f"{path}: field 'schema_version': expected {SCHEMA_VERSION}, got {version!r}"
+        )
+    for key in ("protocol", "sensor", "success_radius", "max_steps", "episodes"):
+        if key not in data:
+            raise ProtocolError(f"{path}: missing field '{key}'")
+    try:
+        sensor = SensorSettings(**data["sensor"])
+    except (TypeError, ValueError) as exc:
+        raise ProtocolError(f"{path}: field 'sensor': {exc}") from exc
+    episodes = tuple(_episode(path, k, e) for k, e in enumerate(data["episodes"]))
+    ids = [e.id for e in episodes]
+    if len(set(ids)) != len(ids):
+        dup = sorted({i for i in ids if ids.count(i) > 1})
+        raise ProtocolError(f"{path}: duplicate episode ids {dup}")
+    return Protocol(
+        data["protocol"],
+        sensor,
+        float(data["success_radius"]),
+        int(data["max_steps"]),
+        episodes,
+        data.get("generator", {}),
+        version,
+    )
+
+
+def _episode(path: Path, k: int, raw) -> Episode:
+    where = f"{path}: episodes[{k}]"
+    if not isinstance(raw, dict):
+        raise ProtocolError(f"{where}: expected an object")
+    where = f"{where} ({raw.get('id', '?')})"
+    missing = sorted(set(_EPISODE_TYPES) - set(raw))
+    unknown = sorted(set(raw) - set(_EPISODE_TYPES))
+    if missing or unknown:
+        raise ProtocolError(f"{where}: missing fields {missing}, unknown fields {unknown}")
+    values = {}
+    for name, kind in _EPISODE_TYPES.items():
+        value = raw[name]
+        if isinstance(kind, tuple):
+            typ, n = kind
+            ok = isinstance(value, list) and len(value) == n and all(_is(v, typ) for v in value)
+            if not ok:
+                raise ProtocolError(f"{where}: field '{name}': expected {n} numbers, got {value!r}")
+            value = tuple(typ(v) for v in value)
+        elif not _is(value, kind):
+            raise ProtocolError(f"{where}: field '{name}': expected {kind.__name__}, got {value!r}")
+        values[name] = kind(value) if kind in (int, float, str) else value
+    return Episode(**values)
+
+
+def _is(value, typ) -> bool:
+    if isinstance(value, bool):
+        return False
+    if typ is float:
+        return isinstance(value, (int, float))
+    return isinstance(value, typ)
