@@ -50,13 +50,151 @@ def cmd_scene_pictures(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sensor(args: argparse.Namespace):
+    from pixelloop_bench.sim.camera import SensorSettings
+
+    return SensorSettings(width=args.width, height=args.height)
+
+
+def cmd_map_run(args: argparse.Namespace) -> int:
+    """Build (or reuse) a scene's mapping run and print its figures."""
+    from pixelloop_bench.mapping.maprun import load_map_run
+    from pixelloop_bench.scenes.scene import load_scene
+
+    for name in args.scene:
+        t0 = time.perf_counter()
+        scene = load_scene(name, args.cache_dir)
+        run = load_map_run(scene, _sensor(args), cache_dir=args.cache_dir)
+        st = run.stats
+        print(
+            f"{name}: {st['length_m']:.1f} m, {len(run)} frames, {st['subtrajectories']} "
+            f"sub-trajectories, {st['revisits']} revisit events ({st['revisits_same_heading']} "
+            f"within 45 deg of the earlier heading, {st['revisits_opposite_heading']} beyond "
+            f"90 deg), coverage {100 * st['coverage']:.1f}% within "
+            f"{run.meta['route_config']['coverage_radius']} m, {time.perf_counter() - t0:.1f} s"
+            f"\n  {run.root}"
+        )
+    return 0
+
+
+def cmd_make_protocol(args: argparse.Namespace) -> int:
+    """Regenerate the named protocol files in episodes/ (deterministic)."""
+    import pandas as pd
+
+    from pixelloop_bench.protocol.catalog import build_protocol, protocol_path, protocol_summary
+
+    for name in args.name:
+        protocol = build_protocol(name, args.cache_dir)
+        path = Path(args.out) if args.out else protocol_path(name)
+        protocol.save(path)
+        print(f"{name}: {len(protocol.episodes)} episodes -> {path}")
+        print(pd.DataFrame(protocol_summary(protocol)).to_string(index=False))
+    return 0
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    """Check a protocol file against the scenes; exit 1 when anything is wrong."""
+    from pixelloop_bench.protocol.schema import ProtocolError, load_protocol
+    from pixelloop_bench.protocol.validate import validate_protocol
+
+    try:
+        protocol = load_protocol(args.protocol)
+    except ProtocolError as exc:
+        print(f"INVALID: {exc}")
+        return 1
+    errors, notes = validate_protocol(protocol, args.cache_dir)
+    for note in notes:
+        print(f"note: {note}")
+    for err in errors:
+        print(f"{args.protocol}: {err}")
+    if errors:
+        print(f"INVALID: {len(errors)} error(s) in {len(protocol.episodes)} episodes")
+        return 1
+    print(f"OK: {len(protocol.episodes)} episodes of {len(protocol.scenes())} scenes are valid")
+    return 0
+
+
+def cmd_protocol_pictures(args: argparse.Namespace) -> int:
+    """Top-down route/episode maps and frame contact sheets per scene of a protocol."""
+    from pixelloop_bench.io import write_image
+    from pixelloop_bench.mapping.maprun import load_map_run
+    from pixelloop_bench.protocol.schema import load_protocol
+    from pixelloop_bench.scenes.scene import load_scene
+    from pixelloop_bench.viz.protocol_maps import frames_sheet, protocol_map
+
+    protocol = load_protocol(args.protocol)
+    out = Path(args.out)
+    for name in protocol.scenes():
+        scene = load_scene(name, args.cache_dir)
+        run = load_map_run(scene, protocol.sensor, cache_dir=args.cache_dir)
+        episodes = [e for e in protocol.episodes if e.scene == name]
+        protocol_map(scene, run, episodes).save(out / f"{name}_protocol.png")
+        write_image(out / f"{name}_frames.jpg", frames_sheet(run))
+        print(f"{name}: {out / f'{name}_protocol.png'}")
+    return 0
+
+
+def cmd_oracle(args: argparse.Namespace) -> int:
+    """Run the geodesic oracle agent over a protocol and print SR, SPL and step counts."""
+    import numpy as np
+    import pandas as pd
+
+    from pixelloop_bench.agents.registry import load_agent_spec
+    from pixelloop_bench.eval.metrics import aggregate
+    from pixelloop_bench.eval.runner import config_key, load_records, run_sweep
+    from pixelloop_bench.io import atomic_write_text
+    from pixelloop_bench.paths import repo_root
+    from pixelloop_bench.protocol.schema import load_protocol
+
+    protocol = load_protocol(args.protocol)
+    spec = load_agent_spec(Path(repo_root() or ".") / "baselines" / "oracle.yaml")
+    run_sweep(protocol, spec, args.out, workers=args.workers, cache_dir=args.cache_dir)
+    records = load_records(args.out, config_key(spec, protocol))
+    rows = []
+    for scene in [*protocol.scenes(), "all"]:
+        mine = [r for r in records if scene in ("all", r["scene"])]
+        agg = aggregate(mine)
+        steps = np.array([r["steps"] for r in mine])
+        rows.append(
+            {
+                "scene": scene,
+                "episodes": agg["episodes"],
+                "SR": round(agg["SR"], 1),
+                "SPL-A": round(agg["SPL-A"], 1),
+                "steps_min": int(steps.min()),
+                "steps_median": int(np.median(steps)),
+                "steps_max": int(steps.max()),
+                "collisions": sum(r["collisions"] for r in mine),
+            }
+        )
+    text = (
+        f"# Oracle agent on {protocol.name}\n\nThe geodesic shortest path, followed with the "
+        f"ground-truth pose under the environment's kinematics ({protocol.sensor.tag}; success "
+        f"at <= {protocol.success_radius} m geodesic, at most {protocol.max_steps} steps).\n\n"
+        + pd.DataFrame(rows).to_markdown(index=False)
+        + "\n"
+    )
+    summary = Path(args.out).with_suffix(".md")
+    atomic_write_text(summary, text)
+    print(text + f"\nwritten to {summary}")
+    return 0 if rows[-1]["SR"] == 100.0 else 1
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     """Timing benchmarks, written as Markdown."""
+    from pixelloop_bench.bench.mapping_bench import run_mapping_bench
     from pixelloop_bench.bench.sim_bench import run_sim_bench
-
-    report = run_sim_bench(args.scene, args.cache_dir, repeats=args.repeats)
     from pixelloop_bench.io import atomic_write_text
 
+    sections = {
+        "sim": lambda: run_sim_bench(args.scene, args.cache_dir, repeats=args.repeats),
+        "mapping": lambda: run_mapping_bench(args.scene, args.cache_dir, repeats=3),
+    }
+    wanted = args.only or list(sections)
+    unknown = sorted(set(wanted) - set(sections))
+    if unknown:
+        raise ValueError(f"unknown bench section(s) {unknown}; known: {', '.join(sections)}")
+    report = "\n".join(sections[k]() for k in wanted)
     atomic_write_text(args.out, report)
     print(report)
     print(f"written to {args.out}")
@@ -66,7 +204,6 @@ def cmd_bench(args: argparse.Namespace) -> int:
 # What `eval` runs today and what later stages will add; printed so that nobody mistakes a
 # partial run for the full benchmark.
 NOT_YET = (
-    "mapping runs and the 73-episode protocol",
     "loop sources (none, gt-covisibility, detected)",
     "pixel-level topological maps, costmaps and the costmap-MAE table",
     "agents, the episode runner and the navigation tables",
@@ -75,10 +212,24 @@ NOT_YET = (
 
 def cmd_eval(args: argparse.Namespace) -> int:
     """The full benchmark: every stage that exists, and a plain list of what does not."""
+    from pixelloop_bench.scenes.scene import list_scenes
+
     args.scenes = args.scenes or None
     args.split = "benchmark"
     print("== scenes ==")
     cmd_scenes(args)
+    print("\n== mapping runs ==")
+    args.scene = args.scenes or list_scenes("benchmark")
+    args.width, args.height = 160, 120
+    cmd_map_run(args)
+    print("\n== protocol ==")
+    args.protocol = "episodes/protocol-73.json"
+    if cmd_validate(args) != 0:
+        return 1
+    print("\n== geodesic oracle (feasibility and upper bound) ==")
+    args.out, args.workers = "results/protocol/oracle.jsonl", 2
+    if cmd_oracle(args) != 0:
+        return 1
     print("\nNOT YET IMPLEMENTED (no numbers are produced for these stages):")
     for item in NOT_YET:
         print(f"  - {item}")
@@ -100,8 +251,11 @@ def cmd_smoke(args: argparse.Namespace) -> int:
         collisions = sum(env.step(np.array([0.05, 0.05]))[4]["collided"] for _ in range(100))
         env.close()
         print(f"{name}: environment check passed, 100 steps, {collisions} collided")
-    print("NOT YET IMPLEMENTED: smoke episodes with agents (they arrive with the protocol).")
-    return 0
+    args.protocol = "episodes/smoke.json"
+    if cmd_validate(args) != 0:
+        return 1
+    args.out, args.workers = "results/smoke/oracle.jsonl", 1
+    return cmd_oracle(args)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -133,6 +287,35 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results/scenes")
     p.set_defaults(func=cmd_scene_pictures)
 
+    def sensor_args(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--width", type=int, default=160)
+        p.add_argument("--height", type=int, default=120)
+
+    p = sub.add_parser("map-run", help="build (or reuse) mapping runs and print their figures")
+    p.add_argument("--scene", nargs="+", required=True)
+    sensor_args(p)
+    p.set_defaults(func=cmd_map_run)
+
+    p = sub.add_parser("make-protocol", help="regenerate protocol files in episodes/")
+    p.add_argument("name", nargs="*", default=["pixelloop-73", "smoke"])
+    p.add_argument("--out", default=None, help="write here instead of episodes/")
+    p.set_defaults(func=cmd_make_protocol)
+
+    p = sub.add_parser("validate", help="check a protocol file against the scenes")
+    p.add_argument("--protocol", required=True)
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("protocol-pictures", help="route and episode maps per scene")
+    p.add_argument("--protocol", default="episodes/protocol-73.json")
+    p.add_argument("--out", default="results/protocol")
+    p.set_defaults(func=cmd_protocol_pictures)
+
+    p = sub.add_parser("oracle", help="run the geodesic oracle agent over a protocol")
+    p.add_argument("--protocol", default="episodes/protocol-73.json")
+    p.add_argument("--out", default="results/protocol/oracle.jsonl")
+    p.add_argument("--workers", type=int, default=2)
+    p.set_defaults(func=cmd_oracle)
+
     p = sub.add_parser("eval", help="the full benchmark (what exists so far)")
     p.add_argument("--scenes", nargs="*", default=None, help="a subset of benchmark scenes")
     p.set_defaults(func=cmd_eval)
@@ -143,6 +326,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="speed benchmarks (results/bench.md)")
     p.add_argument("--scene", default="bench_0")
     p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--only", nargs="*", default=None, help="bench sections to run")
     p.add_argument("--out", default="results/bench.md")
     p.set_defaults(func=cmd_bench)
     return parser

@@ -10,12 +10,12 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pybullet
 
 from pixelloop_bench.scenes.build import ensure_built
 from pixelloop_bench.scenes.scene import Scene, load_scene, resolve_spec
 from pixelloop_bench.sim.env import PixelLoopNavEnv
 from pixelloop_bench.sim.geodesic import GeodesicOracle
+from pixelloop_bench.sim.quiet_pybullet import pybullet
 
 
 def _policy(step: int, depth: np.ndarray) -> np.ndarray:

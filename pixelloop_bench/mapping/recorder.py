@@ -25,7 +25,7 @@ from pixelloop_bench.scenes.scene import Scene
 from pixelloop_bench.sim.camera import SensorSettings, camera_pose
 from pixelloop_bench.sim.renderer import Renderer
 
-ROUTE_VERSION = "2"
+ROUTE_VERSION = "3"
 RUN_FILE = "run.json"
 DEPTH_SCALE = 1000.0  # depth PNG units per metre
 

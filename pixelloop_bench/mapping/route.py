@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import ndimage
+import skfmm
 
 from pixelloop_bench.mapping.paths import centred_path, clearance_speed
 from pixelloop_bench.scenes.scene import Scene
@@ -33,7 +33,7 @@ class RouteConfig:
     frame_spacing: float = 0.3  # metres driven between frames
     frame_turn: float = 0.5  # radians turned between frames (look-arounds)
     min_length: float = 85.0
-    max_length: float = 118.0
+    max_length: float = 120.0
     min_frames: int = 300
     max_frames: int = 400
     coverage_radius: float = 2.0
@@ -42,10 +42,10 @@ class RouteConfig:
     min_revisits: int = 6
     revisit_radius: float = 1.0
     revisit_gap: int = 10  # frames between a place and its revisit
-    look_around_prob: float = 0.4
+    look_around_prob: float = 0.25
     target_clearance: float = 0.3
     max_steps: int = 20000
-    attempts: int = 8  # planning tries (seeds derived from `seed`) before giving up
+    attempts: int = 12  # planning tries (seeds derived from `seed`) before giving up
 
     def __post_init__(self) -> None:
         if not 0 < self.min_length <= self.max_length:
@@ -125,6 +125,7 @@ class _Planner:
     def __init__(self, scene: Scene, config: RouteConfig, rng: np.random.Generator) -> None:
         self.grid = scene.navgrid
         self.oracle = scene.oracle
+        self.floorplan = scene.floorplan
         self.cfg = config
         self.rng = rng
         self.speed = clearance_speed(self.grid)
@@ -143,7 +144,7 @@ class _Planner:
         k = 0
         while True:
             route = self._route()
-            stats = route_stats(route, self.grid)
+            stats = route_stats(route, self.grid, self.floorplan)
             done_cover = stats["coverage"] >= cfg.min_coverage
             if done_cover and self._complete(stats):
                 route.stats = stats
@@ -157,6 +158,8 @@ class _Planner:
                 )
             target = self._explore_target(far=(k % 3 == 2)) if not done_cover else None
             if target is None:
+                target = self._unvisited_room_target()
+            if target is None:
                 target = self._return_target()
             self._drive_to(target, k)
             if self.rng.random() < cfg.look_around_prob:
@@ -166,7 +169,9 @@ class _Planner:
     def _complete(self, stats: dict) -> bool:
         cfg = self.cfg
         return (
-            stats["length_m"] >= cfg.min_length
+            stats["rooms_visited"] == stats["rooms"]
+            and cfg.min_length <= stats["length_m"] <= cfg.max_length
+            and stats["frames"] <= cfg.max_frames
             and stats["frames"] >= cfg.min_frames
             and stats["subtrajectories"] >= cfg.min_subtrajectories
             and stats["revisits"] >= cfg.min_revisits
@@ -181,12 +186,36 @@ class _Planner:
         x, y = self.grid.cell_to_world(rows[k], cols[k])
         return float(x), float(y)
 
+    def _unvisited_room_target(self) -> np.ndarray | None:
+        """The most open place of the nearest room the route has not entered yet."""
+        if self.floorplan is None:
+            return None
+        route = self._route()
+        xy = route.steps[:, :2]
+        x, y, _ = self.states[-1]
+        travel = self.oracle.distance_field((x, y))
+        clear = self.grid.clearance()
+        best, best_d = None, np.inf
+        for room in self.floorplan["rooms"]:
+            x0, y0, x1, y1 = room["interior"]
+            inside = (xy[:, 0] > x0) & (xy[:, 0] < x1) & (xy[:, 1] > y0) & (xy[:, 1] < y1)
+            if inside.any():
+                continue
+            r0, c0 = self.grid.world_to_cell((x0, y0))
+            r1, c1 = self.grid.world_to_cell((x1, y1))
+            sub = np.where(self.grid.islands[r0:r1, c0:c1] == 0, clear[r0:r1, c0:c1], -1.0)
+            r, c = np.unravel_index(int(np.argmax(sub)), sub.shape)
+            d = travel[r0 + r, c0 + c]
+            if sub[r, c] > 0 and d < best_d:
+                best, best_d = self.grid.cell_to_world(r0 + r, c0 + c), d
+        return best
+
     def _mark(self, x: float, y: float) -> None:
         r, c = self.grid.world_to_cell((x, y))
         self.visited[r, c] = True
 
     def _uncovered_distance(self) -> np.ndarray:
-        return ndimage.distance_transform_edt(~self.visited) * self.grid.cell_size
+        return route_distance_field(self.grid, self.visited)
 
     def _candidates(self) -> np.ndarray:
         clear = self.grid.clearance()
@@ -202,8 +231,9 @@ class _Planner:
             return None
         x, y, _ = self.states[-1]
         travel = self.oracle.distance_field((x, y))
-        score = travel if far else gap - 1.0 * travel
-        score = np.where(mask & np.isfinite(travel), score, -np.inf)
+        mask &= np.isfinite(travel) & np.isfinite(gap)
+        with np.errstate(invalid="ignore"):
+            score = np.where(mask, travel if far else gap - travel, -np.inf)
         r, c = np.unravel_index(int(np.argmax(score)), score.shape)
         return self.grid.cell_to_world(r, c)
 
@@ -220,7 +250,7 @@ class _Planner:
     def _drive_to(self, target: np.ndarray, sub: int) -> None:
         x, y, yaw = self.states[-1]
         path = centred_path(self.grid, (x, y), target, self.speed)
-        follower = PurePursuit(path, self.limits)
+        follower = PurePursuit(path, self.limits, grid=self.grid)
         for _ in range(int(4 * follower.length / self.limits.max_forward) + 200):
             if follower.remaining(x, y) < 0.08:
                 return
@@ -291,19 +321,44 @@ def revisit_events(route: Route) -> list[RevisitEvent]:
     return [RevisitEvent(j, i, d, abs(wrap_angle(st[j, 2] - st[i, 2]))) for d, j, i in events]
 
 
+def route_distance_field(grid, visited: np.ndarray) -> np.ndarray:
+    """Geodesic distance (through free space, not through walls) from every navigable cell to
+    the nearest visited cell; inf where no visited cell can be reached."""
+    phi = np.where(visited, -1.0, 1.0)
+    field = skfmm.distance(np.ma.MaskedArray(phi, ~grid.navigable), dx=grid.cell_size)
+    out = np.ma.filled(field.astype(np.float64), np.inf)
+    out[visited] = 0.0
+    return np.where(grid.navigable, np.maximum(out, 0.0), np.inf)
+
+
 def coverage(route: Route, grid, radius: float) -> float:
-    """Share of navigable cells within `radius` of the driven route."""
+    """Share of navigable cells within `radius` of the driven route, measured geodesically
+    (a room behind a wall is not covered by a route passing outside it)."""
     visited = np.zeros(grid.shape, bool)
     rows, cols = grid.world_to_cell(route.steps[:, :2])
     visited[rows, cols] = True
-    gap = ndimage.distance_transform_edt(~visited) * grid.cell_size
-    return float((gap[grid.navigable] <= radius).mean())
+    return float((route_distance_field(grid, visited)[grid.navigable] <= radius).mean())
 
 
-def route_stats(route: Route, grid) -> dict:
+def rooms_visited(route: Route, floorplan: dict | None) -> tuple[int, int]:
+    """(rooms whose floor the route drives over, rooms) of a procedural scene's floor plan."""
+    if floorplan is None:
+        return (0, 0)
+    xy = route.steps[:, :2]
+    hit = 0
+    for room in floorplan["rooms"]:
+        x0, y0, x1, y1 = room["interior"]
+        hit += bool(((xy[:, 0] > x0) & (xy[:, 0] < x1) & (xy[:, 1] > y0) & (xy[:, 1] < y1)).any())
+    return hit, len(floorplan["rooms"])
+
+
+def route_stats(route: Route, grid, floorplan: dict | None = None) -> dict:
     events = revisit_events(route)
     heading = np.array([e.heading_change for e in events])
+    visited, rooms = rooms_visited(route, floorplan)
     return {
+        "rooms_visited": visited,
+        "rooms": rooms,
         "length_m": round(route.length, 2),
         "frames": int(len(route.frames)),
         "steps": int(len(route.steps)),

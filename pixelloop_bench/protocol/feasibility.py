@@ -10,7 +10,7 @@ import numpy as np
 
 from pixelloop_bench.sim.geodesic import GeodesicOracle
 from pixelloop_bench.sim.kinematics import MotionLimits, unicycle_step
-from pixelloop_bench.sim.pursuit import PurePursuit
+from pixelloop_bench.sim.pursuit import geodesic_follower
 
 
 @dataclass(frozen=True)
@@ -34,10 +34,9 @@ def oracle_rollout(
     limits = limits or MotionLimits()
     grid = oracle.grid
     goal = np.asarray(goal, float)
-    path = oracle.find_path(start[:2], goal)
-    if len(path) == 0:
+    follower = geodesic_follower(oracle, start[:2], goal, limits)
+    if follower is None:
         return Rollout(False, 0, 0.0, math.inf, 0)
-    follower = PurePursuit(path[:, :2], limits, lookahead=0.3, turn_in_place=0.5, grid=grid)
     x, y, yaw = start
     length, collisions = 0.0, 0
     dist = oracle.geodesic_distance((x, y), goal)

@@ -20,6 +20,7 @@ from pixelloop_bench.scenes.scene import Scene
 from pixelloop_bench.sim.camera import backproject, transform
 
 GOAL_SNAP = 0.3  # metres the floor point seen at the goal pixel may be off the grid
+GOAL_CLEARANCE = 0.25  # metres from obstacles: goals stand in open floor, not against walls
 
 
 @dataclass(frozen=True)
@@ -59,12 +60,15 @@ def goal_pixel(scene: Scene, run: MapRun, i: int, depth_range: tuple[float, floa
     if not ok.any():
         return None
     score = np.hypot((u - w / 2) / w, (v - 0.75 * h) / h)
+    clearance = scene.navgrid.clearance()
     order = np.argsort(np.where(ok, score, np.inf), axis=None)
     for flat in order[: int(ok.sum())][:200]:
         r, c = np.unravel_index(flat, ok.shape)
         p = world[r, c]
         snapped = scene.oracle.snap_point(p[:2], max_dist=GOAL_SNAP)
-        if snapped is not None and scene.oracle.island(snapped) == 0:
+        if snapped is None or scene.oracle.island(snapped) != 0:
+            continue
+        if clearance[scene.navgrid.world_to_cell(snapped)] >= GOAL_CLEARANCE:
             return int(c), int(r), snapped
     return None
 
@@ -89,8 +93,8 @@ def scene_episodes(
                     goal_frame=int(frame),
                     goal_pixel=(u, v),
                     goal_position=tuple(round(float(c), 6) for c in point),
-                    d0=round(cand.d0, 4),
-                    detour_ratio=round(cand.detour, 4),
+                    d0=round(float(cand.d0), 4),
+                    detour_ratio=round(float(cand.detour), 4),
                 )
             )
     return episodes

@@ -36,7 +36,7 @@ class Episode:
     @property
     def shortcut(self) -> bool:
         """Episodes where a map without loops leads at least twice the shortest way."""
-        return self.detour_ratio >= 2.0
+        return bool(self.detour_ratio >= 2.0)
 
 
 @dataclass(frozen=True)

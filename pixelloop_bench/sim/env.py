@@ -130,6 +130,11 @@ class PixelLoopNavEnv(gymnasium.Env):
     # --- helpers ----------------------------------------------------------------------------
 
     @property
+    def pose(self) -> tuple[float, float, float]:
+        """The robot's ground-truth (x, y, yaw): for metrics and privileged agents only."""
+        return self._state
+
+    @property
     def camera_pose(self) -> np.ndarray:
         x, y, yaw = self._state
         return camera_pose(x, y, yaw, self.grid.ground_z + self.camera_height)

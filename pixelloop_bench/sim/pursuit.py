@@ -74,3 +74,14 @@ class PurePursuit:
         left = self.remaining(x, y)
         forward = min(self.limits.max_forward, left) * math.cos(err) ** 2
         return float(forward), turn
+
+
+def geodesic_follower(oracle, start_xy, goal, limits: MotionLimits | None = None):
+    """Pure pursuit along the geodesic shortest path (None when the goal is unreachable):
+    how the oracle agent and the protocol's feasibility check drive."""
+    path = oracle.find_path(start_xy, goal)
+    if len(path) == 0:
+        return None
+    return PurePursuit(
+        path[:, :2], limits or MotionLimits(), lookahead=0.3, turn_in_place=0.5, grid=oracle.grid
+    )

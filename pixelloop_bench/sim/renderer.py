@@ -11,9 +11,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pybullet
 
 from pixelloop_bench.sim.camera import Intrinsics
+from pixelloop_bench.sim.quiet_pybullet import connect_direct, pybullet
 
 # TinyRenderer samples pixel column u at the optical centre when u = W/2 but row v when
 # v = H/2 - 1 (its read-back flips rows). These offsets, in pixels, are what the projection
@@ -86,7 +86,7 @@ class Renderer:
         self.intrinsics = intrinsics
         self.near, self.far = near, far
         self.lighting = lighting
-        self._client = pybullet.connect(pybullet.DIRECT)
+        self._client = connect_direct()
         self._proj = projection_matrix(intrinsics, near, far).T.reshape(-1).tolist()
         self._uid_to_instance = self._load(bodies)
 

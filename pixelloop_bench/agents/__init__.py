@@ -1,0 +1,1 @@
+"""Agents: the protocol every agent implements, the registry, and the agents themselves."""

@@ -1,0 +1,243 @@
+"""Run agents through a protocol's episodes in the environment and record every episode.
+
+Each episode becomes one JSON line (appended and flushed by the parent process as soon as it
+is done), so a killed sweep loses only the episodes in flight, and rerunning it skips the
+episodes already recorded for the same configuration. Episodes run in a process pool; each
+is independent of the others (fresh agent, environment reset to the episode's start), so the
+results do not depend on the number of workers.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+import traceback
+from collections.abc import Iterable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict
+from pathlib import Path
+
+from tqdm import tqdm
+
+from pixelloop_bench.agents.base import AgentContext, Privileged
+from pixelloop_bench.agents.registry import AgentSpec, make_agent
+from pixelloop_bench.eval import metrics
+from pixelloop_bench.mapping.maprun import load_map_run
+from pixelloop_bench.mapping.route import RouteConfig
+from pixelloop_bench.protocol.schema import Episode, Protocol
+from pixelloop_bench.scenes.scene import load_scene
+from pixelloop_bench.sim.env import PixelLoopNavEnv
+
+
+def run_episode(
+    env: PixelLoopNavEnv,
+    agent,
+    episode: Episode,
+    context: AgentContext,
+    spec: AgentSpec,
+    protocol: Protocol,
+) -> dict:
+    """Drive one episode to its end; an agent error ends it as a failure with the error."""
+    obs, info = env.reset(options={"start": episode.start_pose, "goal": episode.goal_position})
+    d0 = info["geodesic_distance"]
+    trajectory = [list(info["pose"])]
+    p, collisions, steps, error = 0.0, 0, 0, None
+    render = 0.0
+    try:
+        agent.reset(episode, context)
+        terminated = truncated = False
+        while not (terminated or truncated):
+            action = agent.act(obs)
+            t0 = time.perf_counter()
+            obs, _, terminated, truncated, info = env.step(action)
+            render += time.perf_counter() - t0
+            steps += 1
+            p += info["displacement"]
+            collisions += info["collided"]
+            trajectory.append([round(v, 4) for v in info["pose"]])
+    except Exception as exc:  # the sweep goes on; the episode records what went wrong
+        error = "".join(traceback.format_exception_only(type(exc), exc)).strip()
+        error += "\n" + traceback.format_exc(limit=6)
+    d_t = info["geodesic_distance"]
+    success = error is None and d_t <= protocol.success_radius
+    return {
+        "episode": episode.id,
+        "scene": episode.scene,
+        "agent": spec.name,
+        "config_key": config_key(spec, protocol),
+        "loop_source": spec.loop_source,
+        "matcher": spec.matcher,
+        "depth": spec.depth,
+        "localization": spec.localization,
+        "privileged": spec.privileged,
+        "protocol": protocol.name,
+        "sensor": asdict(protocol.sensor),
+        "detour_ratio": episode.detour_ratio,
+        "shortcut": episode.shortcut,
+        "success": bool(success),
+        "d0": d0,
+        "d0_protocol": episode.d0,
+        "dT": d_t,
+        "p": p,
+        "steps": steps,
+        "collisions": collisions,
+        "spl": metrics.spl(success, d0, p),
+        "sspl": metrics.sspl(success, d0, p, d_t),
+        "soft_spl": metrics.soft_spl(d0, p, d_t),
+        "timings": {"render": render, **getattr(agent, "timings", {})},
+        "trajectory": trajectory,
+        "error": error,
+    }
+
+
+def config_key(spec: AgentSpec, protocol: Protocol) -> str:
+    return f"{protocol.name}/{protocol.sensor.tag}/{spec.key()}"
+
+
+class EpisodeRunner:
+    """Runs episodes of one configuration, keeping one environment per scene (the expensive
+    part: the scene's bodies loaded into the renderer)."""
+
+    def __init__(self, spec: AgentSpec, protocol: Protocol, cache_dir=None) -> None:
+        self.spec, self.protocol, self.cache_dir = spec, protocol, cache_dir
+        self._scene_name: str | None = None
+
+    def _open(self, scene_name: str) -> None:
+        if self._scene_name == scene_name:
+            return
+        self.close()
+        sensor = self.protocol.sensor
+        self.scene = load_scene(scene_name, self.cache_dir)
+        self.run = load_map_run(
+            self.scene, sensor, RouteConfig.for_split(self.scene.split), self.cache_dir
+        )
+        self.env = PixelLoopNavEnv(
+            self.scene,
+            width=sensor.width,
+            height=sensor.height,
+            hfov=sensor.hfov,
+            camera_height=sensor.camera_height,
+            max_steps=self.protocol.max_steps,
+            success_radius=self.protocol.success_radius,
+        )
+        self._scene_name = scene_name
+
+    def __call__(self, episode: Episode) -> dict:
+        self._open(episode.scene)
+        if self.run.key != episode.map_run:
+            raise ValueError(
+                f"{episode.id}: protocol map run {episode.map_run} is not the run "
+                f"recorded now ({self.run.key}); regenerate the protocol"
+            )
+        privileged = None
+        if self.spec.privileged:
+            privileged = Privileged(pose=lambda: self.env.pose, oracle=self.scene.oracle)
+        sensor = self.protocol.sensor
+        context = AgentContext(self.run, sensor, sensor.intrinsics, privileged)
+        agent = make_agent(self.spec)
+        return run_episode(self.env, agent, episode, context, self.spec, self.protocol)
+
+    def close(self) -> None:
+        if self._scene_name is not None:
+            self.env.close()
+            self._scene_name = None
+
+
+_WORKER: EpisodeRunner | None = None  # one per pool process, set by its initializer
+
+
+def _init_worker(spec: AgentSpec, protocol: Protocol, cache_dir) -> None:
+    global _WORKER
+    _WORKER = EpisodeRunner(spec, protocol, cache_dir)
+
+
+def _run_in_worker(episode: Episode) -> dict:
+    return _WORKER(episode)
+
+
+def done_episodes(path: Path, key: str) -> set[str]:
+    """Episode ids already recorded in `path` for configuration `key`."""
+    if not path.exists():
+        return set()
+    done = set()
+    for line in path.read_text().splitlines():
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError:
+            continue  # a line cut by a kill: that episode is simply run again
+        if rec.get("config_key") == key:
+            done.add(rec["episode"])
+    return done
+
+
+def run_sweep(
+    protocol: Protocol,
+    spec: AgentSpec,
+    out: str | Path,
+    workers: int = 1,
+    cache_dir=None,
+    scenes: Iterable[str] | None = None,
+    progress: bool = True,
+) -> list[dict]:
+    """Run (or resume) `spec` on the protocol's episodes, appending records to `out`."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    key = config_key(spec, protocol)
+    skip = done_episodes(out, key)
+    wanted = set(scenes) if scenes is not None else None
+    todo: dict[str, list[Episode]] = {}
+    for e in protocol.episodes:
+        if e.id not in skip and (wanted is None or e.scene in wanted):
+            todo.setdefault(e.scene, []).append(e)
+    # scene by scene, so that each worker mostly keeps its environment
+    episodes = [e for eps in todo.values() for e in eps]
+    records: list[dict] = []
+    total = len(episodes)
+    bar = tqdm(
+        total=total, desc=f"{spec.name} [{spec.loop_source}]", disable=not progress, unit="ep"
+    )
+    if out.exists() and out.stat().st_size and not out.read_bytes().endswith(b"\n"):
+        with out.open("a") as fh:  # a line cut by a kill: start the next record on its own
+            fh.write("\n")
+    with out.open("a") as fh:
+
+        def record(batch: list[dict]) -> None:
+            for rec in batch:
+                fh.write(json.dumps(rec) + "\n")
+                fh.flush()
+                os.fsync(fh.fileno())
+                records.append(rec)
+            sr = 100.0 * sum(r["success"] for r in records) / max(1, len(records))
+            bar.update(len(batch))
+            bar.set_postfix_str(f"SR {sr:.0f}%")
+
+        if workers <= 1:
+            runner = EpisodeRunner(spec, protocol, cache_dir)
+            try:
+                for episode in episodes:
+                    record([runner(episode)])
+            finally:
+                runner.close()
+        else:
+            with ProcessPoolExecutor(
+                max_workers=workers, initializer=_init_worker, initargs=(spec, protocol, cache_dir)
+            ) as pool:
+                futures = [pool.submit(_run_in_worker, e) for e in episodes]
+                for fut in as_completed(futures):
+                    record([fut.result()])
+    bar.close()
+    return records
+
+
+def load_records(path: str | Path, key: str | None = None) -> list[dict]:
+    """Records of a results file (optionally of one configuration), last one per episode."""
+    by_id: dict[tuple[str, str], dict] = {}
+    for line in Path(path).read_text().splitlines():
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if key is None or rec["config_key"] == key:
+            by_id[(rec["config_key"], rec["episode"])] = rec
+    return list(by_id.values())
