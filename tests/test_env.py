@@ -161,3 +161,16 @@ def test_mesh_without_floor_is_rejected(tmp_path, cache_dir):
     )
     with pytest.raises(ValueError, match="walls.*no navigable floor"):
         load_scene(load_spec(tmp_path / "walls.yaml"), cache_dir)
+
+
+def test_odometry_reports_the_step_in_the_robot_frame(env, tiny_scene):
+    grid = tiny_scene.navgrid
+    far = np.argwhere(grid.clearance() > 0.4)[0]
+    x, y = grid.cell_to_world(*far)
+    obs, _ = env.reset(options={"start": (x, y, 1.0), "goal": (x, y)})
+    assert np.array_equal(obs["odometry"], np.zeros(3, np.float32))
+    obs, *_ = env.step([0.05, 0.1])
+    fwd, left, turn = obs["odometry"]
+    assert turn == pytest.approx(0.1, abs=1e-6)
+    assert math.hypot(fwd, left) == pytest.approx(0.05, abs=1e-6)
+    assert math.atan2(left, fwd) == pytest.approx(0.05, abs=1e-5)  # moved along the mean heading

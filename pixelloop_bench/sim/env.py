@@ -64,6 +64,9 @@ class PixelLoopNavEnv(gymnasium.Env):
                 "rgb": spaces.Box(0, 255, (height, width, 3), np.uint8),
                 "depth": spaces.Box(0.0, self.renderer.far, (height, width), np.float32),
                 "instance": spaces.Box(-1, max(n_instances - 1, 0), (height, width), np.int32),
+                # wheel odometry of the last step, in the robot frame before it: forward and
+                # left metres, turn radians (zeros after reset)
+                "odometry": spaces.Box(-1.0, 1.0, (3,), np.float32),
             }
         )
         self.action_space = spaces.Box(
@@ -98,7 +101,7 @@ class PixelLoopNavEnv(gymnasium.Env):
                 f"({sx:.3f}, {sy:.3f}) on island {self.oracle.island((sx, sy))}: unreachable"
             )
         self._state, self._goal, self._steps = start, goal, 0
-        return self._observe(), self._info(collided=False)
+        return self._observe(np.zeros(3, np.float32)), self._info(collided=False)
 
     def step(self, action) -> tuple[dict, float, bool, bool, dict]:
         if self._state is None:
@@ -112,7 +115,11 @@ class PixelLoopNavEnv(gymnasium.Env):
         res = unicycle_step(self.grid, x, y, yaw, forward, turn)
         self._state = (res.x, res.y, res.yaw)
         self._steps += 1
-        obs = self._observe()
+        c, s = math.cos(yaw), math.sin(yaw)
+        dx, dy = res.x - x, res.y - y
+        odometry = np.array([c * dx + s * dy, -s * dx + c * dy, res.yaw - yaw], np.float32)
+        odometry[2] = (odometry[2] + math.pi) % (2 * math.pi) - math.pi
+        obs = self._observe(odometry)
         info = self._info(collided=res.collided)
         info["displacement"] = math.hypot(res.x - x, res.y - y)
         terminated = info["geodesic_distance"] <= self.success_radius
@@ -139,10 +146,10 @@ class PixelLoopNavEnv(gymnasium.Env):
         x, y, yaw = self._state
         return camera_pose(x, y, yaw, self.grid.ground_z + self.camera_height)
 
-    def _observe(self) -> dict:
+    def _observe(self, odometry: np.ndarray) -> dict:
         self._frame = self.renderer.render(self.camera_pose)
         f = self._frame
-        return {"rgb": f.rgb, "depth": f.depth, "instance": f.instance}
+        return {"rgb": f.rgb, "depth": f.depth, "instance": f.instance, "odometry": odometry}
 
     def _info(self, collided: bool) -> dict:
         x, y, yaw = self._state

@@ -1,0 +1,103 @@
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pixelloop_bench.agents.bev import ObstacleGrid, birds_eye, free_segments
+from pixelloop_bench.agents.care import CARE
+from pixelloop_bench.agents.controller import WaypointController
+from pixelloop_bench.agents.memory import FloorMemory
+from pixelloop_bench.agents.recovery import StuckRecovery
+from pixelloop_bench.sim.camera import Intrinsics, camera_pose, project, transform
+
+INTR = Intrinsics.from_hfov(160, 120, 90.0)
+
+
+def render_depth(points_world: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """A z-buffer of world points (a synthetic depth image)."""
+    cam = transform(np.linalg.inv(pose), points_world)
+    u, v = project(cam, INTR)
+    depth = np.full((120, 160), np.nan)
+    ok = np.isfinite(u) & (u >= -0.5) & (u < 159.5) & (v >= -0.5) & (v < 119.5)
+    for (uu, vv), z in zip(
+        np.stack([u[ok], v[ok]], 1).round().astype(int), cam[ok, 2], strict=True
+    ):
+        if not z >= depth[vv, uu]:
+            depth[vv, uu] = z
+    return depth
+
+
+def scene_points(wall_x: float | None = None) -> np.ndarray:
+    xs, ys = np.meshgrid(np.arange(0.0, 6.0, 0.01), np.arange(-3.0, 3.0, 0.01))
+    floor = np.stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)], axis=1)
+    if wall_x is None:
+        return floor
+    ys2, zs = np.meshgrid(np.arange(-3.0, 3.0, 0.01), np.arange(0.0, 2.0, 0.01))
+    wall = np.stack([np.full(ys2.size, wall_x), ys2.ravel(), zs.ravel()], axis=1)
+    return np.concatenate([floor[floor[:, 0] < wall_x], wall])
+
+
+def test_birds_eye_splits_floor_and_obstacles():
+    pose = camera_pose(0.0, 0.0, 0.0, 0.9)
+    bev = birds_eye(render_depth(scene_points(wall_x=2.0), pose), INTR, 0.9)
+    assert len(bev.floor) > 100 and len(bev.obstacles) > 100
+    assert bev.floor[:, 0].min() > 1.1  # nothing closer than the lower image edge sees
+    assert np.abs(bev.obstacles[:, 0] - 2.0).max() < 0.03
+    grid = ObstacleGrid(bev.obstacles)
+    targets = np.array([[1.5, 0.0], [3.0, 0.0], [1.5, 1.0]])
+    assert free_segments(grid, targets, safety=0.15, leave=0.25).tolist() == [True, False, True]
+
+
+def test_care_pushes_away_and_keeps_rotation_within_45_degrees():
+    care = CARE()
+    wps = np.array([[0.5, 0.0], [1.0, 0.0]])
+    wall = np.stack([np.full(50, 1.2), np.linspace(-1, 1, 50)], axis=1)
+    post = np.array([[0.5, 0.2]])
+    adjusted = care.adjust(wps, post)
+    assert adjusted[0, 1] < 0  # pushed right, away from the post on the left
+    assert np.array_equal(care.adjust(wps, np.zeros((0, 2))), wps)
+    pushed = care.adjust(np.array([[0.2, 0.0]]), np.array([[0.25, 0.01], [0.22, 0.02]]))
+    bearing = math.atan2(pushed[0, 1], pushed[0, 0])
+    assert abs(bearing) <= math.radians(45) + 1e-9
+    # a wall of many points pushes no harder than one point at the same distance
+    one = care.adjust(np.array([[1.0, 0.0]]), np.array([[1.2, 0.0]]))
+    many = care.adjust(np.array([[1.0, 0.0]]), wall)
+    assert np.linalg.norm(many - [1.0, 0.0]) <= np.linalg.norm(one - [1.0, 0.0]) + 1e-9
+
+
+def test_stuck_rule_counts_only_attempted_moves():
+    rec = StuckRecovery()
+    for _ in range(30):
+        rec.observe(np.zeros(3), commanded_forward=0.0)  # turning in place on purpose
+    assert not rec.stuck()
+    for _ in range(15):
+        rec.observe(np.array([0.005, 0.0, 0.0]), commanded_forward=0.05)  # pushing a wall
+    assert rec.stuck()
+    rec.start(np.array([[0.5, 0.3], [0.6, 0.4], [0.5, -2.0]]))  # obstacles on the left
+    turns = [rec.action()[1] for _ in range(8)]
+    assert not rec.active() and all(t == -0.1 for t in turns)
+    assert sum(abs(t) for t in turns) == pytest.approx(math.radians(45), abs=0.06)
+
+
+def test_memory_carries_points_with_odometry():
+    mem = FloorMemory()
+    mem.add(np.array([[2.0, 0.0]]), np.array([1.0]), np.zeros((0, 2)))
+    mem.move(np.array([0.5, 0.0, 0.0]))  # drove half a metre forward
+    mem.move(np.array([0.0, 0.0, math.pi / 2]))  # then turned left by 90 degrees
+    floor, cost = mem.floor()
+    assert np.allclose(floor, [[0.0, -1.5]], atol=1e-9) and cost.tolist() == [1.0]
+
+
+def test_controller_heads_for_low_cost_and_searches_without_costs():
+    pose = camera_pose(0.0, 0.0, 0.0, 0.9)
+    depth = render_depth(scene_points(), pose)
+    ctl = WaypointController()
+    u = np.mgrid[0:120, 0:160][1]
+    costmap = 10.0 - 0.01 * (160 - u)  # lower to the left of the image
+    action, debug = ctl.act(costmap, depth, INTR, np.zeros(3))
+    assert debug["mode"] == "waypoints" and action[1] > 0  # turns left
+    ctl.reset()
+    action, debug = ctl.act(np.full((120, 160), np.inf), depth, INTR, np.zeros(3))
+    assert debug["mode"] == "search" and action[0] == 0.0 and abs(action[1]) == 0.1
