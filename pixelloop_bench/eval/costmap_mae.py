@@ -1,0 +1,262 @@
+"""Costmap MAE, as the paper's Table I: how well the lowest-cost parts of predicted costmaps
+agree with reference costmaps.
+
+For one map frame and goal, over the pixels finite in both maps (n of them), the mask of the
+lowest k % of a map holds every pixel whose cost is at most the ceil(k n / 100)-th smallest cost
+of that map, ties at that threshold included (so a mask can exceed k % when costs tie, as the
+geodesic reference does on pixels that snap to one cell). MAE = mean |mask_pred - mask_ref|
+over the n pixels (the share of pixels where the masks disagree); IoU = |both| / |either|.
+Frames with no pixel finite in both maps are skipped (and counted). Scores are aggregated
+(mean and median) over all map frames of all goals of all scenes.
+
+Rows are loop sources, column groups the two references: the geodesic costmap and the costmap
+of the GT-correspondence map (`gt` matcher and `gt` depth) built with the reference loops
+(`reference_loops`: by default the "GT-Covisibility" source when given, so that every row is
+compared with one and the same reference; otherwise each row's own loops).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from pixelloop_bench.io import atomic_write_text
+from pixelloop_bench.mapping.maprun import load_map_run
+from pixelloop_bench.sim.camera import SensorSettings
+
+KS = (5, 15, 30, 50)
+DEFAULT_REFERENCE_LOOPS = "GT-Covisibility"
+
+
+def lowest_mask(costs: np.ndarray, k: float) -> np.ndarray:
+    """Mask of the lowest k % of `costs` (1-D, finite), ties at the threshold included."""
+    n = len(costs)
+    if n == 0:
+        return np.zeros(0, bool)
+    m = max(1, math.ceil(k * n / 100))
+    threshold = np.partition(costs, m - 1)[m - 1]
+    return costs <= threshold
+
+
+def frame_scores(
+    pred: np.ndarray, ref: np.ndarray, ks: Sequence[float] = KS
+) -> dict[float, tuple[float, float]] | None:
+    """{k: (MAE, IoU)} of one frame, None when no pixel is finite in both maps."""
+    valid = np.isfinite(pred) & np.isfinite(ref)
+    if not valid.any():
+        return None
+    p, r = pred[valid].astype(np.float64), ref[valid].astype(np.float64)
+    out = {}
+    for k in ks:
+        a, b = lowest_mask(p, k), lowest_mask(r, k)
+        union = np.count_nonzero(a | b)
+        out[k] = (float(np.mean(a != b)), float(np.count_nonzero(a & b) / union))
+    return out
+
+
+def scene_goals(protocol, scene: str, src: SensorSettings, dst: SensorSettings) -> list[dict]:
+    """Unique goals of a scene's episodes (frame, pixel scaled to `dst`, position)."""
+    from pixelloop_bench.topo.plan import Goal
+
+    seen = {}
+    for e in protocol.episodes:
+        if e.scene != scene:
+            continue
+        key = (e.goal_frame, tuple(e.goal_pixel))
+        if key not in seen:
+            goal = Goal.scaled(e.goal_frame, e.goal_pixel, src.intrinsics, dst.intrinsics)
+            seen[key] = {"goal": goal, "position": e.goal_position, "episode": e.id}
+    return list(seen.values())
+
+
+def _protocol(name: str, cache_dir=None):
+    from pixelloop_bench.protocol.catalog import build_protocol, protocol_path
+    from pixelloop_bench.protocol.schema import load_protocol
+
+    try:
+        path = protocol_path(name)
+    except (ValueError, FileNotFoundError):
+        path = None
+    if path is not None and path.exists():
+        return load_protocol(path)
+    return build_protocol(name, cache_dir)
+
+
+def costmap_mae(
+    scenes: Iterable[str],
+    sensor: SensorSettings,
+    matcher_name: str,
+    depth_name: str,
+    loop_sources: Mapping[str, Mapping[str, Sequence[Sequence[int]]]],
+    protocol_name: str = "pixelloop-73",
+    reference_loops: str | None = DEFAULT_REFERENCE_LOOPS,
+    ks: Sequence[float] = KS,
+    cache_dir=None,
+    log=print,
+) -> pd.DataFrame:
+    """Per-frame scores: one row per (loop source, reference, scene, goal, frame, k)."""
+    from pixelloop_bench.perception.registry import get_depth_model, get_matcher
+    from pixelloop_bench.scenes.scene import load_scene
+    from pixelloop_bench.topo.plan import Planner
+    from pixelloop_bench.topo.reference import GeodesicSnap, geodesic_costmaps, gt_graph
+    from pixelloop_bench.topo.store import ensure_graph
+
+    protocol = _protocol(protocol_name, cache_dir)
+    matcher, depth = get_matcher(matcher_name), get_depth_model(depth_name)
+    rows = []
+    for name in scenes:
+        t0 = time.perf_counter()
+        scene = load_scene(name, cache_dir)
+        run = load_map_run(scene, sensor, cache_dir=cache_dir)
+        goals = scene_goals(protocol, name, protocol.sensor, sensor)
+        if not goals:
+            continue
+        snap = GeodesicSnap.build(scene, run)
+        geo = {g["goal"]: geodesic_costmaps(scene, snap, g["position"]) for g in goals}
+        ref_cache: dict[tuple, Planner] = {}
+        for label, per_scene in loop_sources.items():
+            loops = [tuple(p) for p in per_scene.get(name, [])]
+            if reference_loops in loop_sources:
+                ref_loops = [tuple(p) for p in loop_sources[reference_loops].get(name, [])]
+            else:
+                ref_loops = loops
+            key = tuple(sorted(ref_loops))
+            if key not in ref_cache:
+                ref_cache[key] = Planner(gt_graph(run, ref_loops, cache_dir=cache_dir), 1)
+            ref_planner = ref_cache[key]
+            pred_planner = Planner(ensure_graph(run, matcher, depth, loops, cache_dir=cache_dir), 1)
+            for g in goals:
+                pred = pred_planner.plan(g["goal"]).all_costmaps()
+                refs = {"geodesic": geo[g["goal"]], "gt-correspondence": None}
+                if ref_planner.graph.meta.get("key") == pred_planner.graph.meta.get("key"):
+                    refs["gt-correspondence"] = pred
+                else:
+                    refs["gt-correspondence"] = ref_planner.plan(g["goal"]).all_costmaps()
+                for ref_name, ref in refs.items():
+                    for f in range(len(pred)):
+                        scores = frame_scores(pred[f], ref[f], ks)
+                        if scores is None:
+                            rows.append(_row(label, ref_name, name, g, f, None, None, None))
+                            continue
+                        for k, (mae, iou) in scores.items():
+                            rows.append(_row(label, ref_name, name, g, f, k, mae, iou))
+            log(
+                f"{name} [{label}]: {len(loops)} loops, {len(goals)} goals "
+                f"({time.perf_counter() - t0:.0f} s)"
+            )
+    return pd.DataFrame(rows)
+
+
+def _row(label, ref, scene, g, frame, k, mae, iou) -> dict:
+    return {
+        "loops": label,
+        "reference": ref,
+        "scene": scene,
+        "goal": g["goal"].key,
+        "frame": frame,
+        "k": k,
+        "mae": mae,
+        "iou": iou,
+    }
+
+
+def summarise(frames: pd.DataFrame) -> pd.DataFrame:
+    """Mean and median MAE and IoU per (loop source, reference, k), with frame counts."""
+    scored = frames.dropna(subset=["k"])
+    order = list(dict.fromkeys(frames["loops"]))
+    out = (
+        scored.groupby(["loops", "reference", "k"], sort=False)
+        .agg(
+            mae_mean=("mae", "mean"),
+            mae_median=("mae", "median"),
+            iou_mean=("iou", "mean"),
+            iou_median=("iou", "median"),
+            frames=("mae", "size"),
+        )
+        .reset_index()
+    )
+    skipped = frames[frames["k"].isna()].groupby(["loops", "reference"]).size()
+    out["skipped_frames"] = [skipped.get((r.loops, r.reference), 0) for r in out.itertuples()]
+    out["loops"] = pd.Categorical(out["loops"], order, ordered=True)
+    return out.sort_values(["loops", "reference", "k"]).reset_index(drop=True)
+
+
+def markdown_table(summary: pd.DataFrame, title: str, metric: str = "mae") -> str:
+    """Table I layout: rows = loop sources, column groups = references, per k mean / median."""
+    refs = ["geodesic", "gt-correspondence"]
+    ks = sorted(summary["k"].unique())
+    head = ["Loop closures"] + [f"{r} {int(k)}%" for r in refs for k in ks]
+    lines = [f"### {title}", "", "| " + " | ".join(head) + " |"]
+    lines.append("|" + "---|" * len(head))
+    for label in summary["loops"].cat.categories:
+        cells = [str(label)]
+        for r in refs:
+            for k in ks:
+                sel = summary[(summary["loops"] == label) & (summary["reference"] == r)]
+                sel = sel[sel["k"] == k]
+                if len(sel):
+                    row = sel.iloc[0]
+                    cells.append(f"{row[metric + '_mean']:.3f} / {row[metric + '_median']:.3f}")
+                else:
+                    cells.append("-")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_costmap_mae(
+    run_id: str,
+    scenes: Iterable[str],
+    sensor: SensorSettings,
+    matcher_name: str,
+    depth_name: str,
+    loop_sources: Mapping[str, Mapping[str, Sequence[Sequence[int]]]],
+    protocol_name: str = "pixelloop-73",
+    out_root: str | Path = "results",
+    reference_loops: str | None = DEFAULT_REFERENCE_LOOPS,
+    cache_dir=None,
+    log=print,
+) -> pd.DataFrame:
+    """Compute the table and write results/<run-id>/costmap_mae.csv and .md; returns the
+    summary."""
+    scenes = list(scenes)
+    t0 = time.perf_counter()
+    frames = costmap_mae(
+        scenes,
+        sensor,
+        matcher_name,
+        depth_name,
+        loop_sources,
+        protocol_name,
+        reference_loops,
+        cache_dir=cache_dir,
+        log=log,
+    )
+    summary = summarise(frames)
+    out = Path(out_root) / run_id
+    atomic_write_text(out / "costmap_mae.csv", summary.to_csv(index=False, float_format="%.5f"))
+    backend = f"matcher `{matcher_name}` + depth `{depth_name}`"
+    ref_note = (
+        f"GT-correspondence reference built with the `{reference_loops}` loops"
+        if reference_loops in loop_sources
+        else "GT-correspondence reference built with each row's own loops"
+    )
+    n_goals = frames.groupby("scene")["goal"].nunique().sum() if len(frames) else 0
+    text = [
+        f"# Costmap MAE (Table I): {backend}",
+        "",
+        f"Protocol `{protocol_name}`, {len(scenes)} scenes ({', '.join(scenes)}), "
+        f"{n_goals} goals, sensor {sensor.width}x{sensor.height}; every map frame of every "
+        f"goal. Cells are mean / median over frames of the share of valid pixels where the "
+        f"lowest-k% masks disagree (lower is better). {ref_note}. "
+        f"Computed in {time.perf_counter() - t0:.0f} s.",
+        "",
+        markdown_table(summary, f"MAE ({backend})", "mae"),
+        markdown_table(summary, f"IoU of the lowest-k% masks ({backend})", "iou"),
+    ]
+    atomic_write_text(out / "costmap_mae.md", "\n".join(text))
+    return summary

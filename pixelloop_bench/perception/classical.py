@@ -1,0 +1,413 @@
+"""A classical RGB-D matcher: SIFT (or ORB) keypoints, Lowe ratio test, mutual nearest
+neighbours, geometric verification with the intrinsics and the sensor depth, and a
+densification by optical flow seeded from the verified relative pose.
+
+It reads only what a robot has: RGB, sensor depth and intrinsics (never `pose` or `gt_depth`).
+
+Verification ("pnp", the default): matches whose pixel a has sensor depth make a 3D-2D problem;
+PnP with PROSAC sampling and MAGSAC scoring finds the relative pose of b, refined on its
+inliers. A match is kept when it reprojects within `reproj_px` (on the rounded output pixels)
+in every image where it has depth: a -> b with a's depth, and b -> a with b's depth, which also
+rejects matches occluded in one view. "essential" needs no depth (MAGSAC on the essential
+matrix) but only checks the epipolar line; "none" keeps every descriptor match.
+
+Densification: textured pixels of a with sensor depth, away from depth holes, are predicted
+in b from the pose and their depth and tracked there by Lucas-Kanade starting at the
+prediction; a track is kept when it returns to its start (forward-backward), lands within
+`flow_geo_px` of the prediction and b's sensor depth there agrees with the predicted depth.
+
+Confidence: a keypoint match gets the ratio-test margin 1 - d1/d2 (d1, d2 the descriptor
+distances to the nearest and second-nearest neighbour in b): near 0 for a match that only just
+passes, 1 for an unambiguous one. A densified match has no second neighbour; it gets
+`densify_confidence * (1 - e)`, e the larger of its forward-backward and geometric errors, each
+relative to its limit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from pixelloop_bench.perception.types import Matches, View
+from pixelloop_bench.sim.camera import Intrinsics
+
+MIN_Z = 0.05  # metres; a predicted point nearer than this to camera b is not trusted
+
+
+@dataclass(frozen=True)
+class ClassicalParams:
+    """Settings of `ClassicalMatcher`; defaults tuned on the validation scene val_0."""
+
+    detector: str = "sift"  # "sift" or "orb"
+    max_features: int = 1000  # per image (strongest first)
+    upscale: float = 1.5  # detect on an image this much larger (finer keypoints) ...
+    upscale_below: int = 200  # ... when it is narrower than this (160x120: yes; 320x240: no)
+    clahe_clip: float = 2.0  # CLAHE on the grey image before detection, 0 = off
+    clahe_tiles: int = 4
+    sift_contrast: float = 0.02  # OpenCV's default is 0.04; lower finds more on flat walls
+    sift_edge: float = 10.0
+    sift_sigma: float = 1.6
+    orb_fast: int = 10
+    ratio: float = 0.95  # Lowe ratio test; loose, the geometric check does the filtering
+    mutual: bool = True  # a must be b's nearest neighbour too
+    geometry: str = "pnp"  # "pnp" (needs sensor depth), "essential" or "none"
+    pnp_ransac: str = "usac"  # "usac" (PROSAC + MAGSAC), or plain RANSAC: "epnp", "ap3p"
+    ransac_iters: int = 300
+    ransac_px: float = 1.5  # RANSAC inlier threshold
+    reproj_px: float = 1.5  # final check of each match, on the rounded output pixels
+    min_inliers: int = 8  # fewer verified keypoint matches: no matches at all
+    require_depth: bool = False  # keep only keypoint matches with sensor depth at pixel a
+    densify: bool = True
+    densify_min_inliers: int = 12  # pose inliers needed to densify
+    densify_stride: int = 1  # grid step of the tracked pixels of a
+    densify_min_eig: float = 1e-3  # texture to track (smallest structure-tensor eigenvalue,
+    # 3x3 blocks, grey in [0, 1]): LK is ill-conditioned on flat patches
+    densify_max_points: int = 2000  # the most textured pixels first (about 250 matches per
+    # adjacent pair at 160x120, the density of the paper's matcher scaled by pixel count)
+    densify_confidence: float = 0.5
+    lk_window: int = 7
+    lk_levels: int = 1
+    lk_iters: int = 10
+    fb_px: float = 0.5  # forward-backward tracking error limit
+    flow_geo_px: float = 1.0  # track (rounded) must agree with the pose-and-depth prediction
+    occlusion_rel: float = 0.05  # b's sensor depth must agree with the predicted depth
+
+    def __post_init__(self) -> None:
+        choices = {
+            "detector": ("sift", "orb"),
+            "geometry": ("pnp", "essential", "none"),
+            "pnp_ransac": ("usac", "epnp", "ap3p"),
+        }
+        for name, allowed in choices.items():
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
+        if not 0.0 < self.ratio <= 1.0:
+            raise ValueError(f"ratio must be in (0, 1], got {self.ratio}")
+        if self.upscale < 1.0:
+            raise ValueError(f"upscale must be >= 1, got {self.upscale}")
+        for name in ("ransac_px", "reproj_px", "fb_px", "flow_geo_px", "occlusion_rel"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        for name in ("max_features", "ransac_iters", "densify_stride", "clahe_tiles"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.min_inliers < 6 or self.densify_min_inliers < self.min_inliers:
+            raise ValueError("need 6 <= min_inliers <= densify_min_inliers (PnP needs 6 points)")
+        if not 0.0 < self.densify_confidence <= 1.0:
+            raise ValueError(f"densify_confidence must be in (0, 1], got {self.densify_confidence}")
+        if self.lk_window < 3 or self.lk_levels < 0 or self.lk_iters < 1:
+            raise ValueError("need lk_window >= 3, lk_levels >= 0, lk_iters >= 1")
+
+
+@dataclass(frozen=True)
+class ViewFeatures:
+    """What the matcher computes once per view (see `ClassicalMatcher.features`)."""
+
+    keypoints: np.ndarray  # (N, 2) float64 (u, v) in the view's pixels
+    descriptors: np.ndarray  # (N, D) float32: unit RootSIFT, or ORB bits as 0/1
+    grey: np.ndarray  # (H, W) uint8, for optical flow
+    texture: np.ndarray  # (H, W) float32 smallest eigenvalue of the gradient structure tensor
+
+
+@dataclass(frozen=True)
+class RelativePose:
+    """x_b = R x_a + t for points in the camera frames of a and b, from `inliers` matches."""
+
+    R: np.ndarray  # noqa: N815 - the usual name
+    t: np.ndarray
+    inliers: int
+
+
+class ClassicalMatcher:
+    """SIFT/ORB + ratio test + mutual check + RGB-D verification + flow densification.
+
+    `match(a, b)` computes both views' features; to match a view against many, compute
+    `features(view)` once and call `match_features(fa, fb, a, b)`.
+    """
+
+    name = "classical"
+
+    def __init__(self, params: ClassicalParams | None = None, **overrides: object) -> None:
+        if params is not None and overrides:
+            raise ValueError("give either params or keyword overrides, not both")
+        self.params = params or ClassicalParams(**overrides)
+        p = self.params
+        if p.detector == "sift":
+            self._detector = cv2.SIFT_create(
+                nfeatures=p.max_features,
+                contrastThreshold=p.sift_contrast,
+                edgeThreshold=p.sift_edge,
+                sigma=p.sift_sigma,
+            )
+        else:
+            self._detector = cv2.ORB_create(
+                nfeatures=p.max_features, fastThreshold=p.orb_fast, edgeThreshold=15, patchSize=15
+            )
+        tiles = (p.clahe_tiles, p.clahe_tiles)
+        self._clahe = cv2.createCLAHE(p.clahe_clip, tiles) if p.clahe_clip > 0 else None
+
+    def __repr__(self) -> str:
+        return f"ClassicalMatcher({self.params})"
+
+    def features(self, view: View) -> ViewFeatures:
+        """Keypoints, descriptors and flow inputs of one view; depends on its RGB only."""
+        grey = cv2.cvtColor(np.ascontiguousarray(view.rgb), cv2.COLOR_RGB2GRAY)
+        img = self._clahe.apply(grey) if self._clahe is not None else grey
+        scale = self.params.upscale if grey.shape[1] < self.params.upscale_below else 1.0
+        if scale != 1.0:
+            img = cv2.resize(img, None, fx=scale, fy=scale, interpolation=cv2.INTER_LINEAR)
+        kps, desc = self._detector.detectAndCompute(img, None)
+        if desc is None or not kps:
+            pts = np.zeros((0, 2))
+            desc = np.zeros((0, 128 if self.params.detector == "sift" else 256), np.float32)
+        else:
+            pts = (np.array([k.pt for k in kps]) + 0.5) / scale - 0.5  # resize aligns centres
+            desc = _root_sift(desc) if self.params.detector == "sift" else _unpack_bits(desc)
+        texture = cv2.cornerMinEigenVal(grey.astype(np.float32) / 255.0, 3, 3)
+        return ViewFeatures(pts, desc, grey, texture)
+
+    def match(self, a: View, b: View) -> Matches:
+        """Pixel correspondences between views a and b."""
+        return self.match_features(self.features(a), self.features(b), a, b)
+
+    def match_features(self, fa: ViewFeatures, fb: ViewFeatures, a: View, b: View) -> Matches:
+        """Matches from precomputed features; the views give sensor depth and intrinsics."""
+        p = self.params
+        intr = a.intrinsics
+        ia, ib, conf = _descriptor_matches(fa.descriptors, fb.descriptors, p.ratio, p.mutual)
+        xa, xb = fa.keypoints[ia], fb.keypoints[ib]
+        # output pixels are integers: move pixel b by a's rounding (locally a translation)
+        ra = np.round(xa)
+        xb = xb + (ra - xa)
+        rb = np.round(xb)
+        ok = _inside(ra, intr) & _inside(rb, intr)
+        ra, rb, xb, conf = ra[ok], rb[ok], xb[ok], conf[ok]
+        if len(ra) < p.min_inliers:
+            return Matches.empty()
+        pose = None
+        if p.geometry == "pnp":
+            keep, pose = self._verify_pnp(ra, rb, xb, conf, a, b)
+        elif p.geometry == "essential":
+            keep = _verify_essential(ra, xb, intr, p.ransac_px)
+        else:
+            keep = np.ones(len(ra), bool)
+        if p.require_depth:
+            keep &= np.isfinite(_sample(a.depth, ra))
+        if keep.sum() < p.min_inliers:
+            return Matches.empty()
+        parts = [(ra[keep].astype(np.int32), rb[keep].astype(np.int32), conf[keep])]
+        if p.densify and pose is not None and pose.inliers >= p.densify_min_inliers:
+            parts.append(self._densify(fa, fb, a, b, pose))
+        pa, pb, c = (np.concatenate(x) for x in zip(*parts, strict=True))
+        return _unique(pa, pb, c, intr.width)
+
+    def _verify_pnp(
+        self,
+        ra: np.ndarray,
+        rb: np.ndarray,
+        xb: np.ndarray,
+        conf: np.ndarray,
+        a: View,
+        b: View,
+    ) -> tuple[np.ndarray, RelativePose | None]:
+        """Which matches agree with the relative pose found by PnP, and that pose."""
+        p = self.params
+        intr = a.intrinsics
+        nothing = np.zeros(len(ra), bool)
+        za = _sample(a.depth, ra)
+        has = np.isfinite(za)
+        if has.sum() < p.min_inliers:
+            return nothing, None
+        obj, img = _lift(ra[has], za[has], intr), xb[has]
+        ok, rvec, tvec, inl = self._pnp_ransac(obj, img, conf[has], intr.K)
+        if not ok or inl is None or len(inl) < p.min_inliers:
+            return nothing, None
+        inl = inl.ravel()
+        rvec, tvec = cv2.solvePnPRefineLM(obj[inl], img[inl], intr.K, None, rvec, tvec)
+        R = cv2.Rodrigues(rvec)[0]  # noqa: N806
+        t = tvec.ravel()
+        zb = _sample(b.depth, rb)
+        err_ab = _reproj_error(_lift(ra, za, intr), R, t, rb, intr)
+        err_ba = _reproj_error(_lift(rb, zb, intr), R.T, -R.T @ t, ra, intr)
+        # checked a -> b where a has depth and b -> a where b has depth (nan error: rejected)
+        has_b = np.isfinite(zb)
+        keep = (has | has_b) & (~has | (err_ab <= p.reproj_px)) & (~has_b | (err_ba <= p.reproj_px))
+        return keep, RelativePose(R, t, int(keep.sum()))
+
+    def _pnp_ransac(
+        self,
+        obj: np.ndarray,
+        img: np.ndarray,
+        conf: np.ndarray,
+        K: np.ndarray,  # noqa: N803
+    ) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray | None]:
+        p = self.params
+        if p.pnp_ransac != "usac":
+            flags = {"epnp": cv2.SOLVEPNP_EPNP, "ap3p": cv2.SOLVEPNP_AP3P}[p.pnp_ransac]
+            return cv2.solvePnPRansac(
+                obj,
+                img,
+                K,
+                None,
+                iterationsCount=p.ransac_iters,
+                reprojectionError=p.ransac_px,
+                confidence=0.9999,
+                flags=flags,
+            )
+        order = np.argsort(-conf, kind="stable")  # PROSAC draws the most distinctive first
+        usac = cv2.UsacParams()
+        usac.threshold = p.ransac_px
+        usac.confidence = 0.9999
+        usac.maxIterations = p.ransac_iters
+        usac.sampler = cv2.SAMPLING_PROSAC
+        usac.score = cv2.SCORE_METHOD_MAGSAC
+        usac.loMethod = cv2.LOCAL_OPTIM_INNER_LO
+        ok, _, rvec, tvec, inl = cv2.solvePnPRansac(obj[order], img[order], K, None, params=usac)
+        return ok, rvec, tvec, None if inl is None else order[inl.ravel()]
+
+    def _densify(
+        self, fa: ViewFeatures, fb: ViewFeatures, a: View, b: View, pose: RelativePose
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Matches for textured pixels of a, tracked into b from their predicted positions."""
+        p = self.params
+        intr = a.intrinsics
+        # away from depth holes: those are edges, where the prediction is unreliable
+        solid = cv2.erode(np.isfinite(a.depth).astype(np.uint8), np.ones((3, 3), np.uint8))
+        cand = np.zeros(solid.shape, bool)
+        cand[:: p.densify_stride, :: p.densify_stride] = True
+        cand &= (solid > 0) & (fa.texture >= p.densify_min_eig)
+        vs, us = np.nonzero(cand)
+        if len(us) > p.densify_max_points:
+            best = np.argsort(-fa.texture[vs, us], kind="stable")[: p.densify_max_points]
+            vs, us = vs[best], us[best]
+        pa = np.stack([us, vs], axis=1).astype(np.float64)
+        q = _lift(pa, a.depth[vs, us].astype(np.float64), intr) @ pose.R.T + pose.t
+        zpred = q[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            pred = np.stack([intr.fx * q[:, 0] / zpred, intr.fy * q[:, 1] / zpred], 1)
+        pred += (intr.cx, intr.cy)
+        m = (zpred > MIN_Z) & _inside(pred, intr, margin=1.0)
+        pa, pred, zpred = pa[m], pred[m], zpred[m]
+        if len(pa) == 0:
+            return np.zeros((0, 2), np.int32), np.zeros((0, 2), np.int32), np.zeros(0, np.float32)
+        lk = {
+            "winSize": (p.lk_window, p.lk_window),
+            "maxLevel": p.lk_levels,
+            "criteria": (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, p.lk_iters, 0.01),
+            "flags": cv2.OPTFLOW_USE_INITIAL_FLOW,
+        }
+        p0 = pa.astype(np.float32).reshape(-1, 1, 2)
+        p1, st1, _ = cv2.calcOpticalFlowPyrLK(fa.grey, fb.grey, p0, pred.astype(np.float32), **lk)
+        back, st2, _ = cv2.calcOpticalFlowPyrLK(fb.grey, fa.grey, p1, p0.copy(), **lk)
+        fb_err = np.linalg.norm(back.reshape(-1, 2) - pa, axis=1)
+        rb = np.round(p1.reshape(-1, 2).astype(np.float64))
+        geo_err = np.linalg.norm(rb - pred, axis=1)
+        good = (st1.ravel() == 1) & (st2.ravel() == 1) & _inside(rb, intr)
+        good &= (fb_err <= p.fb_px) & (geo_err <= p.flow_geo_px)
+        zb = _sample(b.depth, np.where(good[:, None], rb, 0.0))
+        good &= np.abs(zb - zpred) <= p.occlusion_rel * zpred  # nan (no depth in b): False
+        e = np.maximum(fb_err / p.fb_px, geo_err / p.flow_geo_px)
+        conf = p.densify_confidence * np.clip(1.0 - e, 0.0, 1.0)
+        return pa[good].astype(np.int32), rb[good].astype(np.int32), conf[good].astype(np.float32)
+
+
+def _root_sift(desc: np.ndarray) -> np.ndarray:
+    """RootSIFT: L1-normalise and take the square root; the result has unit L2 norm."""
+    d = desc.astype(np.float32)
+    d /= np.maximum(d.sum(axis=1, keepdims=True), 1e-12)
+    return np.sqrt(d)
+
+
+def _unpack_bits(desc: np.ndarray) -> np.ndarray:
+    return np.unpackbits(desc, axis=1).astype(np.float32)
+
+
+def _descriptor_matches(
+    da: np.ndarray, db: np.ndarray, ratio: float, mutual: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Nearest neighbours a -> b that pass the ratio test (and the mutual check): indices into
+    a and b, and the ratio-test margin 1 - d1/d2."""
+    if len(da) < 2 or len(db) < 2:
+        return np.zeros(0, int), np.zeros(0, int), np.zeros(0, np.float32)
+    sim = da @ db.T  # a similarity that falls as the descriptor distance grows
+    unit = da.shape[1] == 128  # unit RootSIFT vectors: squared distance = 2 - 2 cos
+    if not unit:  # 0/1 bits: minus the Hamming distance
+        sim = 2.0 * sim - da.sum(1)[:, None] - db.sum(1)[None]
+    rows = np.arange(len(da))
+    nn = np.argmax(sim, axis=1)
+    s1 = sim[rows, nn]
+    best_in_column = sim.max(axis=0) if mutual else None  # (reducing over rows is fast)
+    sim[rows, nn] = -np.inf
+    s2 = sim.max(axis=1)
+    if unit:
+        d1, d2 = np.sqrt(np.maximum(2.0 - 2.0 * s1, 0.0)), np.sqrt(np.maximum(2.0 - 2.0 * s2, 0.0))
+    else:
+        d1, d2 = -s1, -s2
+    r = d1 / np.maximum(d2, 1e-12)
+    keep = r < ratio
+    if best_in_column is not None:
+        keep &= s1 >= best_in_column[nn]  # a is b's nearest neighbour too
+    return rows[keep], nn[keep], (1.0 - r[keep]).astype(np.float32)
+
+
+def _inside(x: np.ndarray, intr: Intrinsics, margin: float = 0.0) -> np.ndarray:
+    with np.errstate(invalid="ignore"):
+        return (
+            (x[:, 0] >= margin)
+            & (x[:, 0] <= intr.width - 1 - margin)
+            & (x[:, 1] >= margin)
+            & (x[:, 1] <= intr.height - 1 - margin)
+        )
+
+
+def _sample(depth: np.ndarray, px: np.ndarray) -> np.ndarray:
+    """Depth at integer pixels inside the image; nan where there is no return."""
+    z = depth[px[:, 1].astype(int), px[:, 0].astype(int)].astype(np.float64)
+    return np.where(z > 0, z, np.nan)
+
+
+def _lift(px: np.ndarray, z: np.ndarray, intr: Intrinsics) -> np.ndarray:
+    """(N, 3) camera-frame points of pixels at z-depth z."""
+    return np.stack(
+        [(px[:, 0] - intr.cx) / intr.fx * z, (px[:, 1] - intr.cy) / intr.fy * z, z], axis=1
+    )
+
+
+def _reproj_error(
+    pts: np.ndarray,
+    R: np.ndarray,  # noqa: N803
+    t: np.ndarray,
+    px: np.ndarray,
+    intr: Intrinsics,
+) -> np.ndarray:
+    """Distance from the projection of R pts + t to px; nan for invalid or non-visible points."""
+    q = pts @ R.T + t
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z = np.where(q[:, 2] > MIN_Z, q[:, 2], np.nan)
+        return np.hypot(
+            intr.fx * q[:, 0] / z + intr.cx - px[:, 0], intr.fy * q[:, 1] / z + intr.cy - px[:, 1]
+        )
+
+
+def _verify_essential(xa: np.ndarray, xb: np.ndarray, intr: Intrinsics, px: float) -> np.ndarray:
+    """Inliers of an essential matrix found by MAGSAC."""
+    E, mask = cv2.findEssentialMat(  # noqa: N806
+        xa, xb, intr.K, method=cv2.USAC_MAGSAC, prob=0.9999, threshold=px
+    )
+    if E is None or mask is None:
+        return np.zeros(len(xa), bool)
+    return mask.ravel().astype(bool)
+
+
+def _unique(pa: np.ndarray, pb: np.ndarray, conf: np.ndarray, width: int) -> Matches:
+    """At most one match per pixel in each image, the most confident one."""
+    order = np.argsort(-conf, kind="stable")
+    pa, pb, conf = pa[order], pb[order], conf[order]
+    for side in (0, 1):
+        pix = pa if side == 0 else pb
+        _, first = np.unique(pix[:, 1].astype(np.int64) * width + pix[:, 0], return_index=True)
+        first = np.sort(first)  # keep the confidence order
+        pa, pb, conf = pa[first], pb[first], conf[first]
+    return Matches(pa.astype(np.int32), pb.astype(np.int32), conf.astype(np.float32))

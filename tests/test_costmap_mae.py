@@ -1,0 +1,99 @@
+"""Costmap MAE and IoU of the lowest-k% masks, the table and the geodesic reference."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pixelloop_bench.eval.costmap_mae import (
+    frame_scores,
+    lowest_mask,
+    markdown_table,
+    summarise,
+)
+
+
+def test_lowest_mask_threshold_and_ties():
+    costs = np.array([5.0, 1.0, 3.0, 2.0, 4.0, 6.0, 7.0, 8.0, 9.0, 10.0])
+    assert lowest_mask(costs, 30).tolist() == [c <= 3 for c in costs]  # ceil(3) = 3 pixels
+    assert lowest_mask(costs, 5).sum() == 1  # ceil(0.5) = 1 pixel
+    assert lowest_mask(costs, 15).sum() == 2  # ceil(1.5) = 2 pixels
+    tied = np.array([1.0, 1.0, 1.0, 2.0])
+    assert lowest_mask(tied, 25).tolist() == [True, True, True, False]  # ties included
+    assert lowest_mask(np.zeros(0), 50).shape == (0,)
+
+
+def test_mae_and_iou_on_hand_computed_masks():
+    pred = np.array([[1.0, 2.0, 3.0, 4.0], [5.0, 6.0, np.inf, np.nan]])
+    ref = np.array([[2.0, 1.0, 6.0, 5.0], [3.0, 4.0, 1.0, 1.0]])
+    # Valid: the 6 finite-in-both pixels. 50%: 3 lowest of each.
+    # pred mask: 1, 2, 3 -> [T T T F F F]; ref (2 1 6 5 3 4) -> [T T F F T F]
+    scores = frame_scores(pred, ref, ks=(50, 15))
+    mae, iou = scores[50]
+    assert mae == pytest.approx(2 / 6)  # they disagree on pixels 3 and 5
+    assert iou == pytest.approx(2 / 4)
+    # 15%: ceil(0.9) = 1 pixel each: pred -> pixel 1, ref -> pixel 2.
+    assert scores[15] == (pytest.approx(2 / 6), pytest.approx(0.0))
+    assert frame_scores(np.full((2, 2), np.inf), ref[:, :2]) is None
+    same = frame_scores(ref, ref)
+    assert all(m == 0 and i == 1 for m, i in same.values())
+
+
+def test_summary_and_table_layout():
+    rows = []
+    for loops, base in (("None", 0.3), ("GT-Covisibility", 0.1)):
+        for ref in ("geodesic", "gt-correspondence"):
+            for frame, extra in enumerate((0.0, 0.2, 0.1)):
+                for k in (5, 50):
+                    rows.append(
+                        dict(
+                            loops=loops,
+                            reference=ref,
+                            scene="s",
+                            goal="g",
+                            frame=frame,
+                            k=k,
+                            mae=base + extra,
+                            iou=1 - base,
+                        )
+                    )
+    rows.append(
+        dict(
+            loops="None",
+            reference="geodesic",
+            scene="s",
+            goal="g",
+            frame=3,
+            k=None,
+            mae=None,
+            iou=None,
+        )
+    )
+    summary = summarise(pd.DataFrame(rows))
+    first = summary.iloc[0]
+    assert (first["loops"], first["reference"], first["k"]) == ("None", "geodesic", 5)
+    assert first["mae_mean"] == pytest.approx(0.4) and first["mae_median"] == pytest.approx(0.4)
+    assert first["frames"] == 3 and first["skipped_frames"] == 1
+    text = markdown_table(summary, "t")
+    lines = text.splitlines()
+    assert lines[2].startswith("| Loop closures | geodesic 5% | geodesic 50% |")
+    assert lines[4].startswith("| None | 0.400 / 0.400")
+    assert lines[5].startswith("| GT-Covisibility | 0.200 / 0.200")
+
+
+def test_geodesic_reference_on_tiny_scene(tiny_scene, cache_dir):
+    from pixelloop_bench.mapping.maprun import load_map_run
+    from pixelloop_bench.sim.camera import SensorSettings
+    from pixelloop_bench.topo.reference import GeodesicSnap, geodesic_costmaps
+
+    run = load_map_run(tiny_scene, SensorSettings(80, 60), cache_dir=cache_dir)
+    snap = GeodesicSnap.build(tiny_scene, run)
+    x, y = run.states[5, :2]
+    costs = geodesic_costmaps(tiny_scene, snap, (x, y, 0.0))
+    assert costs.shape == (len(run), 60, 80)
+    floor = costs[5][-1]  # bottom row: the floor just in front of the camera
+    assert np.isfinite(floor).all() and floor.max() < 2.0
+    assert np.isnan(costs[5][np.isnan(run.depth(5))]).all()
+    # Farther along the route is farther away.
+    assert np.nanmedian(costs[len(run) // 2]) > np.nanmedian(costs[5])

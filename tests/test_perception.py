@@ -1,0 +1,328 @@
+"""Depth models, the classical matcher, the backend registry and the precision measurement."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from pixelloop_bench.mapping.maprun import load_map_run
+from pixelloop_bench.perception.classical import ClassicalMatcher, ClassicalParams
+from pixelloop_bench.perception.depth import (
+    GTDepth,
+    NoisyDepth,
+    NoisyDepthParams,
+    depth_edges,
+    depth_model,
+)
+from pixelloop_bench.perception.precision import (
+    evaluate_pairs,
+    reprojection_errors,
+    summarize,
+    window_pairs,
+    write_matching_report,
+)
+from pixelloop_bench.perception.registry import (
+    DEPTH_MODELS,
+    MATCHERS,
+    get_depth_model,
+    get_matcher,
+    register_matcher,
+)
+from pixelloop_bench.perception.types import Matches, View
+from pixelloop_bench.perception.views import map_view
+from pixelloop_bench.sim.camera import SensorSettings, backproject, project, transform
+
+ADJACENT = [(i, i + 1) for i in range(0, 60, 6)]
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tiny_scene, cache_dir):
+    return load_map_run(tiny_scene, SensorSettings(), cache_dir=cache_dir)
+
+
+@pytest.fixture(scope="module")
+def matcher():
+    return ClassicalMatcher()
+
+
+@pytest.fixture(scope="module")
+def adjacent_matches(tiny_run, matcher):
+    """Matches of adjacent frames from views without pose or rendered depth."""
+    noisy = NoisyDepth()
+    out = []
+    for i, j in ADJACENT:
+        a, b = map_view(tiny_run, i, noisy), map_view(tiny_run, j, noisy)
+        assert a.pose is None and a.gt_depth is None
+        out.append((i, j, a, b, matcher.match(a, b)))
+    return out
+
+
+# depth models ---------------------------------------------------------------------------------
+
+
+def test_gt_depth_is_an_identity_copy():
+    rng = np.random.default_rng(0)
+    depth = rng.uniform(0.5, 5.0, (12, 16)).astype(np.float32)
+    depth[3, 4] = np.nan
+    out = GTDepth()(depth, "x/0")
+    np.testing.assert_array_equal(out, depth)
+    out[0, 0] = -1.0
+    assert depth[0, 0] != -1.0
+
+
+def test_noisy_depth_is_deterministic_per_frame_id():
+    depth = np.full((60, 80), 2.0, np.float32)
+    model = NoisyDepth()
+    a, b = model(depth, "run/3"), model(depth.copy(), "run/3")
+    np.testing.assert_array_equal(a, b)
+    other = model(depth, "run/4")
+    both = np.isfinite(a) & np.isfinite(other)
+    assert not np.allclose(a[both], other[both])
+    assert not np.array_equal(np.isnan(a), np.isnan(NoisyDepth(seed=1)(depth, "run/3")))
+
+
+def test_noisy_depth_is_the_same_in_another_process():
+    code = (
+        "import numpy as np; from pixelloop_bench.perception.depth import NoisyDepth; "
+        "d = NoisyDepth()(np.full((30, 40), 3.0, np.float32), 'run/7'); "
+        "print(repr(float(np.nansum(d))), int(np.isnan(d).sum()))"
+    )
+    here = NoisyDepth()(np.full((30, 40), 3.0, np.float32), "run/7")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    total, holes = out.stdout.split()
+    assert float(total) == float(np.nansum(here)) and int(holes) == int(np.isnan(here).sum())
+
+
+def test_noisy_depth_std_grows_with_the_square_of_depth():
+    p = NoisyDepthParams()
+    stds = {}
+    for z in (1.0, 4.0):
+        out = NoisyDepth(p)(np.full((200, 200), z, np.float32), f"flat/{z}")
+        stds[z] = float(np.nanstd(out))
+        expected = p.sigma_base + p.sigma_quadratic * z * z
+        assert abs(stds[z] - expected) < 0.1 * expected
+        assert abs(float(np.nanmean(out)) - z) < 0.01 * expected * 10
+    assert stds[4.0] > 8 * stds[1.0]
+
+
+def test_noisy_depth_drops_edges_and_out_of_range():
+    depth = np.full((40, 60), 1.5, np.float32)
+    depth[:, 30:] = 3.0  # a step: columns 29 and 30 are the edge
+    depth[:5, :10] = 9.0  # beyond the far range
+    depth[35:, :10] = 0.1  # nearer than the minimum range
+    depth[20, 20] = np.nan  # no return stays no return
+    out = NoisyDepth(speckle_prob=0.0)(depth, "edges/0")
+    assert np.isnan(out[5:35, 29:31]).all()
+    assert np.isnan(out[:5, :10]).all() and np.isnan(out[35:, :10]).all()
+    assert np.isnan(out[20, 20])
+    interior = out[8:32, 12:26]  # away from edges and out-of-range blocks
+    assert np.isfinite(interior).sum() >= interior.size - 1
+    near_edge = out[5:35, [28, 31]]  # dilation: some, not all, of the next columns drop out
+    assert 0 < np.isnan(near_edge).mean() < 1
+
+
+def test_depth_edges_ignore_a_floor_at_a_grazing_angle():
+    rows = np.arange(120, dtype=np.float64)[:, None]
+    floor = np.where(rows > 70, 0.9 * 80 / np.maximum(rows - 60, 1e-9), np.nan)
+    floor = np.broadcast_to(floor, (120, 160)).astype(np.float32)  # z = h f / (v - cy)
+    assert not depth_edges(floor, NoisyDepthParams().edge_threshold).any()
+
+
+def test_noisy_params_are_validated():
+    with pytest.raises(ValueError, match="min_range"):
+        NoisyDepthParams(min_range=5.0, max_range=2.0)
+    with pytest.raises(ValueError, match="speckle_prob"):
+        NoisyDepthParams(speckle_prob=2.0)
+    with pytest.raises(ValueError):
+        NoisyDepth(NoisyDepthParams(), seed=3)
+
+
+def test_depth_model_factory():
+    assert isinstance(depth_model("gt"), GTDepth)
+    noisy = depth_model("noisy", max_range=5.0, seed=2)
+    assert noisy.name == "noisy" and noisy.params.max_range == 5.0 and noisy.params.seed == 2
+    with pytest.raises(ValueError, match="gt, noisy"):
+        depth_model("kinect")
+
+
+# registry -------------------------------------------------------------------------------------
+
+
+def test_registry_unknown_names_list_the_known_ones():
+    with pytest.raises(ValueError, match="classical, gt"):
+        get_matcher("superglue")
+    with pytest.raises(ValueError, match="gt, noisy"):
+        get_depth_model("lidar")
+
+
+def test_registry_builds_and_registers(monkeypatch):
+    monkeypatch.setattr(MATCHERS, "entries", dict(MATCHERS.entries))
+    monkeypatch.setattr(DEPTH_MODELS, "entries", dict(DEPTH_MODELS.entries))
+    m = get_matcher("classical", densify=False)
+    assert isinstance(m, ClassicalMatcher) and m.params.densify is False
+    assert get_matcher("gt").name == "gt"
+    assert isinstance(get_depth_model("noisy", seed=4), NoisyDepth)
+    register_matcher("sparse", "pixelloop_bench.perception.classical:ClassicalMatcher")
+    assert get_matcher("sparse", detector="orb").params.detector == "orb"
+    with pytest.raises(ValueError, match="module:Class"):
+        register_matcher("bad", "no_colon_here")
+    with pytest.raises(ValueError, match="already registered"):
+        register_matcher("sparse", "pixelloop_bench.perception.depth:GTDepth")
+    register_matcher("missing", "pixelloop_bench.perception.nowhere:Nothing")
+    with pytest.raises(ImportError, match="missing"):
+        get_matcher("missing")
+
+
+# classical matcher ----------------------------------------------------------------------------
+
+
+def test_classical_params_are_validated():
+    with pytest.raises(ValueError, match="detector"):
+        ClassicalParams(detector="surf")
+    with pytest.raises(ValueError, match="ratio"):
+        ClassicalParams(ratio=1.5)
+    with pytest.raises(ValueError, match="min_inliers"):
+        ClassicalParams(min_inliers=3)
+
+
+def test_classical_matches_adjacent_frames_precisely(tiny_run, adjacent_matches):
+    judged = correct = 0
+    counts = []
+    for i, j, _, _, m in adjacent_matches:
+        err = reprojection_errors(
+            m, tiny_run.poses[i], tiny_run.poses[j], tiny_run.depth(i), tiny_run.intrinsics
+        )
+        ok = np.isfinite(err)
+        judged += ok.sum()
+        correct += (err[ok] <= 2.0).sum()
+        counts.append(len(m))
+    assert judged > 0.95 * sum(counts)
+    assert correct / judged >= 0.9
+    assert np.median(counts) >= 100
+
+
+def test_classical_matches_are_unique_integer_pixels_inside_the_image(adjacent_matches):
+    for _, _, a, _, m in adjacent_matches:
+        w, h = a.intrinsics.width, a.intrinsics.height
+        assert m.pixels_a.dtype == np.int32 and m.pixels_b.dtype == np.int32
+        for pix in (m.pixels_a, m.pixels_b):
+            assert (pix[:, 0] >= 0).all() and (pix[:, 0] < w).all()
+            assert (pix[:, 1] >= 0).all() and (pix[:, 1] < h).all()
+            assert len(np.unique(pix[:, 1] * w + pix[:, 0])) == len(pix)
+        assert m.confidence.dtype == np.float32
+        assert ((m.confidence >= 0) & (m.confidence <= 1)).all()
+
+
+def test_classical_never_reads_ground_truth(adjacent_matches, matcher):
+    """Same matches when pose and rendered depth are garbage instead of None."""
+    _, _, a, b, m = adjacent_matches[0]
+    assert len(m) > 0
+    junk = {"pose": np.full((4, 4), np.nan), "gt_depth": np.zeros_like(a.depth)}
+    m2 = matcher.match(replace(a, **junk), replace(b, **junk))
+    np.testing.assert_array_equal(m.pixels_a, m2.pixels_a)
+    np.testing.assert_array_equal(m.pixels_b, m2.pixels_b)
+    np.testing.assert_array_equal(m.confidence, m2.confidence)
+
+
+def test_classical_cached_features_give_the_same_matches(adjacent_matches, matcher):
+    _, _, a, b, m = adjacent_matches[1]
+    fa, fb = matcher.features(a), matcher.features(b)
+    m2 = matcher.match_features(fa, fb, a, b)
+    np.testing.assert_array_equal(m.pixels_a, m2.pixels_a)
+    np.testing.assert_array_equal(m.pixels_b, m2.pixels_b)
+
+
+def test_classical_finds_nothing_between_unrelated_images(adjacent_matches, matcher):
+    _, _, a, _, _ = adjacent_matches[0]
+    rng = np.random.default_rng(0)
+    noise = View(
+        rgb=rng.integers(0, 256, a.rgb.shape, dtype=np.uint8),
+        depth=rng.uniform(0.5, 5.0, a.depth.shape).astype(np.float32),
+        intrinsics=a.intrinsics,
+    )
+    assert len(matcher.match(a, noise)) == 0
+    flat = View(np.zeros_like(a.rgb), np.full_like(a.depth, np.nan), a.intrinsics)
+    assert len(matcher.match(flat, a)) == 0
+
+
+def test_classical_orb_and_sparse_options_work(adjacent_matches):
+    _, _, a, b, dense = adjacent_matches[2]
+    sparse = ClassicalMatcher(densify=False).match(a, b)
+    assert 0 < len(sparse) < len(dense)
+    with_depth = ClassicalMatcher(densify=False, require_depth=True).match(a, b)
+    assert np.isfinite(a.depth[with_depth.pixels_a[:, 1], with_depth.pixels_a[:, 0]]).all()
+    assert len(ClassicalMatcher(detector="orb", upscale=2.0).match(a, b)) > 0
+
+
+# precision ------------------------------------------------------------------------------------
+
+
+def test_reprojection_errors_measure_pixel_offsets(tiny_run):
+    i, j = 10, 11
+    intr = tiny_run.intrinsics
+    pts = transform(
+        np.linalg.inv(tiny_run.poses[j]) @ tiny_run.poses[i], backproject(tiny_run.depth(i), intr)
+    )
+    u, v = project(pts, intr)
+    rows, cols = np.nonzero(
+        np.isfinite(u) & (u > 5) & (u < intr.width - 6) & (v > 5) & (v < intr.height - 6)
+    )
+    pix_a = np.stack([cols, rows], 1).astype(np.int32)
+    exact = np.stack([u[rows, cols], v[rows, cols]], 1)
+    args = (tiny_run.poses[i], tiny_run.poses[j], tiny_run.depth(i), intr)
+    rounded = Matches(pix_a, np.round(exact).astype(np.int32), np.ones(len(pix_a), np.float32))
+    assert len(rounded) > 1000
+    assert np.nanmax(reprojection_errors(rounded, *args)) <= 0.75
+    shifted = Matches(pix_a, rounded.pixels_b + np.array([3, 4], np.int32), rounded.confidence)
+    err = reprojection_errors(shifted, *args)
+    assert np.nanmin(err) > 4.2 and np.nanmax(err) < 5.8
+    no_depth = tiny_run.depth(i).copy()
+    no_depth[rows[:7], cols[:7]] = np.nan
+    assert np.isnan(reprojection_errors(rounded, *args[:2], no_depth, intr)).sum() == 7
+
+
+def test_window_pairs():
+    assert window_pairs(5, 3) == [
+        (0, 1),
+        (0, 2),
+        (0, 3),
+        (1, 2),
+        (1, 3),
+        (1, 4),
+        (2, 3),
+        (2, 4),
+        (3, 4),
+    ]
+    assert window_pairs(7, 1, stride=3) == [(0, 1), (3, 4)]
+
+
+def test_evaluate_and_summarize(tiny_run, matcher):
+    per = evaluate_pairs(matcher, tiny_run, [(0, 1), (20, 22)], NoisyDepth())
+    assert list(per["i"]) == [0, 20] and (per["ms"] > 0).all()
+    assert (per["judged"] + per["no_gt_depth"] == per["matches"]).all()
+    s = summarize(per)
+    assert list(s["scene"]) == [tiny_run.scene_name, "all"]
+    assert 0.9 <= s["precision"].iloc[0] <= 1.0
+
+
+def test_write_matching_report(tmp_path, cache_dir, tiny_run):
+    summary = write_matching_report(
+        "r1",
+        [tiny_run.scene_name],
+        SensorSettings(),
+        out_root=tmp_path,
+        cache_dir=cache_dir,
+        stride=30,
+        max_gap=1,
+        loops_per_scene=2,
+    )
+    out = tmp_path / "r1"
+    assert sorted(p.name for p in out.iterdir()) == ["matching.csv", "matching.md"]
+    assert tiny_run.scene_name in (out / "matching.csv").read_text()
+    assert "| scene | kind |" in (out / "matching.md").read_text()
+    window = summary[(summary["scene"] == "all") & (summary["kind"] == "window")]
+    assert window["precision"].iloc[0] >= 0.9
