@@ -180,15 +180,87 @@ def cmd_oracle(args: argparse.Namespace) -> int:
     return 0 if rows[-1]["SR"] == 100.0 else 1
 
 
+def _loop_sources(args: argparse.Namespace) -> list[str]:
+    return [s.strip() for s in ",".join(args.loops).split(",") if s.strip()]
+
+
+def cmd_loops(args: argparse.Namespace) -> int:
+    """Loop pairs of every source on the benchmark scenes, and their quality."""
+    from pixelloop_bench.loops.quality import write_loop_report
+
+    scenes = args.scenes or _benchmark_scenes()
+    out = write_loop_report(
+        args.run_id, scenes, _sensor(args), args.depth, args.results, args.cache_dir
+    )
+    print((out / "loops.md").read_text())
+    print(f"written to {out}")
+    return 0
+
+
+def cmd_matching(args: argparse.Namespace) -> int:
+    """Precision of a matcher against ground-truth reprojection on the benchmark scenes."""
+    from pixelloop_bench.perception.precision import write_matching_report
+
+    scenes = args.scenes or _benchmark_scenes()
+    summary = write_matching_report(
+        args.run_id, scenes, _sensor(args), args.matcher, args.depth, args.results
+    )
+    print(summary.to_string(index=False))
+    print(f"written to {Path(args.results) / args.run_id}")
+    return 0
+
+
+def cmd_costmap_mae(args: argparse.Namespace) -> int:
+    """The costmap-MAE table (paper Table I) for the chosen loop sources and backend."""
+    from pixelloop_bench.eval.costmap_mae import write_costmap_mae
+    from pixelloop_bench.eval.maps import loop_label, run_loops
+    from pixelloop_bench.mapping.maprun import load_map_run
+    from pixelloop_bench.scenes.scene import load_scene
+
+    scenes = args.scenes or _benchmark_scenes()
+    sensor = _sensor(args)
+    loop_sets: dict[str, dict[str, list]] = {}
+    for source in _loop_sources(args):
+        per_scene = {}
+        for name in scenes:
+            run = load_map_run(load_scene(name, args.cache_dir), sensor, cache_dir=args.cache_dir)
+            per_scene[name] = run_loops(source, run, args.depth, args.cache_dir).as_tuples()
+        loop_sets[loop_label(source)] = per_scene
+    write_costmap_mae(
+        args.run_id,
+        scenes,
+        sensor,
+        args.matcher,
+        args.depth,
+        loop_sets,
+        out_root=args.results,
+        cache_dir=args.cache_dir,
+    )
+    out = Path(args.results) / args.run_id / "costmap_mae.md"
+    print(out.read_text())
+    print(f"written to {out}")
+    return 0
+
+
+def _benchmark_scenes() -> list[str]:
+    from pixelloop_bench.scenes.scene import list_scenes
+
+    return list_scenes("benchmark")
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     """Timing benchmarks, written as Markdown."""
+    from pixelloop_bench.bench.loops_bench import run_loops_bench
     from pixelloop_bench.bench.mapping_bench import run_mapping_bench
     from pixelloop_bench.bench.sim_bench import run_sim_bench
+    from pixelloop_bench.bench.topo_bench import run_topo_bench
     from pixelloop_bench.io import atomic_write_text
 
     sections = {
         "sim": lambda: run_sim_bench(args.scene, args.cache_dir, repeats=args.repeats),
         "mapping": lambda: run_mapping_bench(args.scene, args.cache_dir, repeats=3),
+        "loops": lambda: run_loops_bench((args.scene,), cache_dir=args.cache_dir),
+        "topo": lambda: run_topo_bench((args.scene,), cache_dir=args.cache_dir),
     }
     wanted = args.only or list(sections)
     unknown = sorted(set(wanted) - set(sections))
@@ -201,38 +273,53 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-# What `eval` runs today and what later stages will add; printed so that nobody mistakes a
-# partial run for the full benchmark.
-NOT_YET = (
-    "loop sources (none, gt-covisibility, detected)",
-    "pixel-level topological maps, costmaps and the costmap-MAE table",
-    "agents, the episode runner and the navigation tables",
-)
+def _eval_options(args: argparse.Namespace, protocol: str, results: str):
+    from pixelloop_bench.eval.pipeline import EvalOptions
+
+    return EvalOptions(
+        protocol=protocol,
+        agents=tuple(args.agents),
+        loop_sources=tuple(_loop_sources(args)),
+        matcher=args.matcher,
+        depth=args.depth,
+        localization=args.localization,
+        scenes=tuple(args.scenes) if args.scenes else None,
+        run_id=args.run_id,
+        results=results,
+        workers=args.workers,
+        costmap_mae=not args.no_costmap_mae,
+        loop_report=not args.no_loop_report,
+        cache_dir=args.cache_dir,
+    )
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
-    """The full benchmark: every stage that exists, and a plain list of what does not."""
+    """The full benchmark: scenes, mapping runs, protocol check, oracle, loops, maps, the
+    costmap-MAE table and the navigation sweeps with their tables."""
+    from pixelloop_bench.eval.pipeline import run_eval
     from pixelloop_bench.scenes.scene import list_scenes
 
-    args.scenes = args.scenes or None
+    t0 = time.perf_counter()
+    opts = _eval_options(args, args.protocol, args.results)
+    scenes = args.scenes or None
     args.split = "benchmark"
     print("== scenes ==")
+    args.scenes = scenes
     cmd_scenes(args)
     print("\n== mapping runs ==")
-    args.scene = args.scenes or list_scenes("benchmark")
+    args.scene = scenes or list_scenes("benchmark")
     args.width, args.height = 160, 120
     cmd_map_run(args)
     print("\n== protocol ==")
-    args.protocol = "episodes/protocol-73.json"
     if cmd_validate(args) != 0:
         return 1
     print("\n== geodesic oracle (feasibility and upper bound) ==")
-    args.out, args.workers = "results/protocol/oracle.jsonl", 2
-    if cmd_oracle(args) != 0:
+    oracle_args = argparse.Namespace(**vars(args))
+    oracle_args.out = str(Path(args.results) / "protocol" / "oracle.jsonl")
+    if cmd_oracle(oracle_args) != 0:
         return 1
-    print("\nNOT YET IMPLEMENTED (no numbers are produced for these stages):")
-    for item in NOT_YET:
-        print(f"  - {item}")
+    out = run_eval(opts)
+    print(f"eval done in {(time.perf_counter() - t0) / 60:.1f} min; results in {out}")
     return 0
 
 
@@ -255,7 +342,22 @@ def cmd_smoke(args: argparse.Namespace) -> int:
     if cmd_validate(args) != 0:
         return 1
     args.out, args.workers = "results/smoke/oracle.jsonl", 1
-    return cmd_oracle(args)
+    if cmd_oracle(args) != 0:
+        return 1
+    from pixelloop_bench.eval.pipeline import EvalOptions, run_eval
+
+    run_eval(
+        EvalOptions(
+            protocol="episodes/smoke.json",
+            run_id="smoke",
+            costmap_mae=False,
+            loop_report=False,
+            workers=1,
+            pictures=2,
+            cache_dir=args.cache_dir,
+        )
+    )
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -297,7 +399,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_map_run)
 
     p = sub.add_parser("make-protocol", help="regenerate protocol files in episodes/")
-    p.add_argument("name", nargs="*", default=["pixelloop-73", "smoke"])
+    p.add_argument("name", nargs="*", default=["pixelloop-73", "validation", "smoke"])
     p.add_argument("--out", default=None, help="write here instead of episodes/")
     p.set_defaults(func=cmd_make_protocol)
 
@@ -316,8 +418,56 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=2)
     p.set_defaults(func=cmd_oracle)
 
-    p = sub.add_parser("eval", help="the full benchmark (what exists so far)")
-    p.add_argument("--scenes", nargs="*", default=None, help="a subset of benchmark scenes")
+    def report_args(p: argparse.ArgumentParser, run_id: str) -> None:
+        p.add_argument("--scenes", nargs="*", default=None, help="default: the benchmark scenes")
+        p.add_argument("--run-id", default=run_id, help="results/<run-id>/ receives the files")
+        p.add_argument("--results", default="results")
+        p.add_argument("--depth", default="noisy", help="sensor depth model: gt or noisy")
+        sensor_args(p)
+
+    p = sub.add_parser("loops", help="loop pairs of every source and their quality")
+    report_args(p, "loops-160x120-noisy")
+    p.set_defaults(func=cmd_loops)
+
+    p = sub.add_parser("matching", help="matcher precision against ground truth")
+    report_args(p, "matching-160x120-classical-noisy")
+    p.add_argument("--matcher", default="classical")
+    p.set_defaults(func=cmd_matching)
+
+    p = sub.add_parser("costmap-mae", help="the costmap-MAE table (paper Table I)")
+    report_args(p, "costmap-mae-160x120-classical-noisy")
+    p.add_argument("--matcher", default="classical")
+    p.add_argument(
+        "--loops",
+        nargs="+",
+        default=["none,gt-covisibility,detected"],
+        help="loop sources (comma or space separated; file:PATH for a pairs file)",
+    )
+    p.set_defaults(func=cmd_costmap_mae)
+
+    def eval_args(p: argparse.ArgumentParser, protocol: str, run_id: str | None) -> None:
+        p.add_argument("--protocol", default=protocol)
+        p.add_argument("--scenes", nargs="*", default=None, help="a subset of the scenes")
+        p.add_argument(
+            "--agents", nargs="+", default=["baselines/pixelloop.yaml"], help="agent files"
+        )
+        p.add_argument(
+            "--loops",
+            nargs="+",
+            default=["none,gt-covisibility,detected"],
+            help="loop sources swept (comma or space separated; file:PATH for a pairs file)",
+        )
+        p.add_argument("--matcher", default=None, help="override the agents' matcher (gt, ...)")
+        p.add_argument("--depth", default=None, help="override the agents' depth (gt, noisy)")
+        p.add_argument("--localization", default=None, help="visual or oracle (an ablation)")
+        p.add_argument("--run-id", default=run_id, help="results/<run-id>/ (default: derived)")
+        p.add_argument("--results", default="results")
+        p.add_argument("--workers", type=int, default=2)
+        p.add_argument("--no-costmap-mae", action="store_true", help="skip the Table I stage")
+        p.add_argument("--no-loop-report", action="store_true", help="skip the loop report")
+
+    p = sub.add_parser("eval", help="the full benchmark: tables I and II")
+    eval_args(p, "episodes/protocol-73.json", None)
     p.set_defaults(func=cmd_eval)
 
     p = sub.add_parser("smoke", help="quick check on the tiny CI scenes")

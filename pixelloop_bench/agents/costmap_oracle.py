@@ -9,8 +9,7 @@ import time
 import numpy as np
 
 from pixelloop_bench.agents.base import AgentContext
-from pixelloop_bench.agents.controller import WaypointController
-from pixelloop_bench.agents.recovery import StuckRecovery
+from pixelloop_bench.agents.driving import CostmapDriver
 from pixelloop_bench.protocol.schema import Episode
 from pixelloop_bench.sim.camera import backproject, camera_pose, transform
 
@@ -19,8 +18,7 @@ class CostmapOracleAgent:
     name = "costmap-oracle"
 
     def __init__(self, **controller) -> None:
-        self.controller = WaypointController(**controller)
-        self.recovery = StuckRecovery()
+        self.driver = CostmapDriver(**controller)
         self.debug: dict = {}
         self.timings: dict[str, float] = {}
 
@@ -30,10 +28,7 @@ class CostmapOracleAgent:
         self.ctx = context
         self.oracle = context.privileged.oracle
         self.field = self.oracle.distance_field(episode.goal_position)
-        self.controller.reset()
-        self.controller.camera_height = context.sensor.camera_height
-        self.recovery.reset()
-        self._last_forward = 0.0
+        self.driver.reset(context.sensor.camera_height)
         self.timings = {"costmap": 0.0, "control": 0.0}
 
     def live_costmap(self, depth: np.ndarray) -> np.ndarray:
@@ -55,16 +50,9 @@ class CostmapOracleAgent:
         depth = np.where(observation["depth"] > 0, observation["depth"], np.nan)
         costmap = self.live_costmap(depth)
         t1 = time.perf_counter()
-        self.recovery.observe(observation["odometry"], self._last_forward)
-        action, debug = self.controller.act(
+        action, debug = self.driver.act(
             costmap, depth, self.ctx.intrinsics, observation["odometry"]
         )
-        if self.recovery.active() or self.recovery.stuck():
-            if not self.recovery.active():
-                self.recovery.start(debug["obstacles"])
-            action = self.recovery.action()
-            debug["mode"] = "recovery"
-        self._last_forward = float(action[0])
         self.debug = {"costmap": costmap, **debug}
         self.timings["costmap"] += t1 - t0
         self.timings["control"] += time.perf_counter() - t1

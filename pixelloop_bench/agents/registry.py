@@ -14,6 +14,7 @@ from pixelloop_bench.config import ConfigError, load_dataclass, read_yaml, to_pl
 AGENTS: dict[str, str] = {
     "oracle": "pixelloop_bench.agents.oracle:OracleAgent",
     "costmap-oracle": "pixelloop_bench.agents.costmap_oracle:CostmapOracleAgent",
+    "pixelloop": "pixelloop_bench.agents.pixelloop:PixelLoopAgent",
 }
 
 

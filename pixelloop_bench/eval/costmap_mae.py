@@ -102,7 +102,6 @@ def costmap_mae(
     """Per-frame scores: one row per (loop source, reference, scene, goal, frame, k)."""
     from pixelloop_bench.perception.registry import get_depth_model, get_matcher
     from pixelloop_bench.scenes.scene import load_scene
-    from pixelloop_bench.topo.plan import Planner
     from pixelloop_bench.topo.reference import GeodesicSnap, geodesic_costmaps, gt_graph
     from pixelloop_bench.topo.store import ensure_graph
 
@@ -118,7 +117,7 @@ def costmap_mae(
             continue
         snap = GeodesicSnap.build(scene, run)
         geo = {g["goal"]: geodesic_costmaps(scene, snap, g["position"]) for g in goals}
-        ref_cache: dict[tuple, Planner] = {}
+        ref_cache: dict[tuple, object] = {}
         for label, per_scene in loop_sources.items():
             loops = [tuple(p) for p in per_scene.get(name, [])]
             if reference_loops in loop_sources:
@@ -127,9 +126,10 @@ def costmap_mae(
                 ref_loops = loops
             key = tuple(sorted(ref_loops))
             if key not in ref_cache:
-                ref_cache[key] = Planner(gt_graph(run, ref_loops, cache_dir=cache_dir), 1)
+                ref_cache[key] = _planner(gt_graph(run, ref_loops, cache_dir=cache_dir), cache_dir)
             ref_planner = ref_cache[key]
-            pred_planner = Planner(ensure_graph(run, matcher, depth, loops, cache_dir=cache_dir), 1)
+            pred_graph = ensure_graph(run, matcher, depth, loops, cache_dir=cache_dir)
+            pred_planner = _planner(pred_graph, cache_dir)
             for g in goals:
                 pred = pred_planner.plan(g["goal"]).all_costmaps()
                 refs = {"geodesic": geo[g["goal"]], "gt-correspondence": None}
@@ -150,6 +150,14 @@ def costmap_mae(
                 f"({time.perf_counter() - t0:.0f} s)"
             )
     return pd.DataFrame(rows)
+
+
+def _planner(graph, cache_dir):
+    """A planner whose goal plans are cached on disk next to the map (shared with agents)."""
+    from pixelloop_bench.topo.plan import Planner
+    from pixelloop_bench.topo.store import map_dir
+
+    return Planner(graph, 1, cache_dir=map_dir(graph.meta["key"], cache_dir) / "goals")
 
 
 def _row(label, ref, scene, g, frame, k, mae, iou) -> dict:

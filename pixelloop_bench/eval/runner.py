@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import resource
 import time
 import traceback
 from collections.abc import Iterable
@@ -18,13 +19,17 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict
 from pathlib import Path
 
+import cv2
+import numpy as np
 from tqdm import tqdm
 
 from pixelloop_bench.agents.base import AgentContext, Privileged
+from pixelloop_bench.agents.navmap import NavMap
 from pixelloop_bench.agents.registry import AgentSpec, make_agent
 from pixelloop_bench.eval import metrics
 from pixelloop_bench.mapping.maprun import load_map_run
 from pixelloop_bench.mapping.route import RouteConfig
+from pixelloop_bench.perception.depth import stable_seed
 from pixelloop_bench.protocol.schema import Episode, Protocol
 from pixelloop_bench.scenes.scene import load_scene
 from pixelloop_bench.sim.env import PixelLoopNavEnv
@@ -39,7 +44,13 @@ def run_episode(
     protocol: Protocol,
 ) -> dict:
     """Drive one episode to its end; an agent error ends it as a failure with the error."""
+    # OpenCV's RANSAC draws from a per-thread generator: reseed it so that an episode does not
+    # depend on which episodes its worker ran before (results independent of --workers)
+    cv2.setRNGSeed(stable_seed("episode", episode.id) % (2**31))
+    started = time.perf_counter()
+    sense = SensorDepth(spec.depth, episode.id)
     obs, info = env.reset(options={"start": episode.start_pose, "goal": episode.goal_position})
+    obs = sense(obs, 0)
     d0 = info["geodesic_distance"]
     trajectory = [list(info["pose"])]
     p, collisions, steps, error = 0.0, 0, 0, None
@@ -52,6 +63,7 @@ def run_episode(
             t0 = time.perf_counter()
             obs, _, terminated, truncated, info = env.step(action)
             render += time.perf_counter() - t0
+            obs = sense(obs, steps + 1)
             steps += 1
             p += info["displacement"]
             collisions += info["collided"]
@@ -85,10 +97,33 @@ def run_episode(
         "spl": metrics.spl(success, d0, p),
         "sspl": metrics.sspl(success, d0, p, d_t),
         "soft_spl": metrics.soft_spl(d0, p, d_t),
-        "timings": {"render": render, **getattr(agent, "timings", {})},
+        "timings": {"render": render, "sensor": sense.seconds, **getattr(agent, "timings", {})},
+        "agent_stats": dict(getattr(agent, "counts", {})),
+        "wall_s": time.perf_counter() - started,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "trajectory": trajectory,
         "error": error,
     }
+
+
+class SensorDepth:
+    """Replaces the rendered depth of each observation by the configuration's depth sensor
+    (`gt`: unchanged; `noisy`: the RealSense-like model, seeded by episode and step); no
+    return is nan."""
+
+    def __init__(self, name: str, episode_id: str) -> None:
+        from pixelloop_bench.perception.registry import get_depth_model
+
+        self.model = get_depth_model(name if name != "none" else "gt")
+        self.episode_id = episode_id
+        self.seconds = 0.0
+
+    def __call__(self, obs: dict, step: int) -> dict:
+        t0 = time.perf_counter()
+        rendered = np.where(obs["depth"] > 0, obs["depth"], np.nan).astype(np.float32)
+        obs = {**obs, "depth": self.model(rendered, f"{self.episode_id}/{step}")}
+        self.seconds += time.perf_counter() - t0
+        return obs
 
 
 def config_key(spec: AgentSpec, protocol: Protocol) -> str:
@@ -121,6 +156,9 @@ class EpisodeRunner:
             max_steps=self.protocol.max_steps,
             success_radius=self.protocol.success_radius,
         )
+        self.navmap = NavMap(
+            self.run, self.spec.loop_source, self.spec.matcher, self.spec.depth, self.cache_dir
+        )
         self._scene_name = scene_name
 
     def __call__(self, episode: Episode) -> dict:
@@ -131,10 +169,11 @@ class EpisodeRunner:
                 f"recorded now ({self.run.key}); regenerate the protocol"
             )
         privileged = None
-        if self.spec.privileged:
+        if self.spec.privileged or self.spec.localization == "oracle":
             privileged = Privileged(pose=lambda: self.env.pose, oracle=self.scene.oracle)
         sensor = self.protocol.sensor
-        context = AgentContext(self.run, sensor, sensor.intrinsics, privileged)
+        extras = {"navmap": self.navmap, "localization": self.spec.localization}
+        context = AgentContext(self.run, sensor, sensor.intrinsics, privileged, extras)
         agent = make_agent(self.spec)
         return run_episode(self.env, agent, episode, context, self.spec, self.protocol)
 
@@ -147,8 +186,18 @@ class EpisodeRunner:
 _WORKER: EpisodeRunner | None = None  # one per pool process, set by its initializer
 
 
+def single_threaded() -> None:
+    """One thread per worker process for OpenCV and torch: workers share the cores."""
+    import cv2
+    import torch
+
+    cv2.setNumThreads(1)
+    torch.set_num_threads(1)
+
+
 def _init_worker(spec: AgentSpec, protocol: Protocol, cache_dir) -> None:
     global _WORKER
+    single_threaded()
     _WORKER = EpisodeRunner(spec, protocol, cache_dir)
 
 

@@ -17,6 +17,12 @@ from pixelloop_bench.sim.camera import SensorSettings
 PROTOCOLS: dict[str, tuple[ProtocolConfig, str, str]] = {
     # name: (generator settings, scene split, file under episodes/)
     "pixelloop-73": (ProtocolConfig(name="pixelloop-73", seed=73), "benchmark", "protocol-73.json"),
+    # tuning episodes on the validation scene (never used for reported numbers)
+    "validation": (
+        ProtocolConfig(name="validation", seed=11, starts_per_goal=(4, 4), total_episodes=12),
+        "validation",
+        "validation.json",
+    ),
     "smoke": (
         ProtocolConfig(
             name="smoke",

@@ -1,0 +1,21 @@
+# PixelLoop: pixel-level topological map with loop closures, visual localization, costmap
+# following. The no-loop system (named MASt3R-Nav in the tables) is this agent with
+# loop_source: none; `eval` sweeps the loop source. Settings tuned on the validation scene
+# (episodes/validation.json), never on the 73 episodes.
+name: PixelLoop
+agent: pixelloop
+loop_source: detected
+matcher: classical
+depth: noisy
+localization: visual
+params:
+  perceive_every: 2
+  reference_share: 0.15
+  densify_reference: true
+  # the live image's matcher (candidates verified sparse, the reference densified)
+  live_matcher: {max_features: 1000, densify_max_points: 800}
+  localizer:
+    window: 3
+    verify: 3
+    retrieve: 8
+    min_matches: 8

@@ -1,0 +1,190 @@
+"""Visual localization against the map frames: which map frames does the live image see, and
+through which pixel matches.
+
+At the start (or when lost) every map frame is a candidate: a global descriptor (single-frame
+VLAD of dense RootSIFT on the loop detector's vocabulary) ranks them and the best `retrieve`
+are verified by the matcher. Afterwards only a window of frames around the last reference,
+plus the frames it closes loops with, are candidates: each step verifies the reference and
+`verify - 1` others taken in turn (the whole window every few steps); when too few
+matches survive, the window widens step by step, and after `lost_after` failures the search
+goes global again, once every `global_every` perceptions while lost. A candidate is
+verified when the matcher keeps at least `min_matches`.
+
+`OracleLocalizer` (an ablation, named in the tables) picks the map frames whose poses are
+nearest the true live pose instead of retrieving them.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pixelloop_bench.io import atomic_write_bytes
+from pixelloop_bench.paths import cache_root
+from pixelloop_bench.perception.types import Matches, View
+
+
+@dataclass(frozen=True)
+class LocalizerConfig:
+    window: int = 3  # frames either side of the last reference
+    max_window: int = 24
+    verify: int = 3  # candidates matched per step while tracking
+    retrieve: int = 8  # candidates matched at a global search
+    min_matches: int = 12
+    lost_after: int = 4  # failed steps before a global search
+    global_every: int = 4  # while lost, one global search per this many perceptions (the
+    # others search the widened window: a global search matches `retrieve` frames)
+
+    def __post_init__(self) -> None:
+        values = (self.window, self.verify, self.retrieve, self.min_matches, self.lost_after)
+        if min(*values, self.global_every) < 1:
+            raise ValueError(f"localizer settings must be >= 1: {self}")
+
+
+@dataclass
+class Candidate:
+    frame: int
+    matches: Matches  # pixels_a: live image, pixels_b: map frame
+
+
+class GlobalDescriptors:
+    """Single-frame VLAD of every map frame (computed once per scene)."""
+
+    def __init__(self, rgbs, cache_file: Path | None = None) -> None:
+        """`rgbs`: a sequence of the map frames' RGB images; `cache_file`: where the map's
+        descriptors are kept (the vocabulary digest is part of the name)."""
+        from pixelloop_bench.loops.features import DenseSift, to_gray
+        from pixelloop_bench.loops.vocabulary import load_vocabulary
+
+        self.vocabulary = load_vocabulary()
+        self._dense = DenseSift(self.vocabulary.dense)
+        self._gray = to_gray
+        path = None
+        if cache_file is not None:
+            path = cache_file.with_name(f"{cache_file.stem}-{self.vocabulary.digest}.npy")
+        if path is not None and path.exists():
+            self.map = np.load(path)
+        else:
+            self.map = np.stack([self.describe(rgb) for rgb in rgbs])
+            if path is not None:
+                buf = io.BytesIO()
+                np.save(buf, self.map)
+                atomic_write_bytes(path, buf.getvalue())
+
+    def describe(self, rgb: np.ndarray) -> np.ndarray:
+        from pixelloop_bench.loops.sequence_vlad import frame_residuals, normalise_vlad
+
+        res = frame_residuals(self._dense(self._gray(rgb)), self.vocabulary.words)
+        return normalise_vlad(res[None])[0]
+
+    def similarity(self, rgb: np.ndarray) -> np.ndarray:
+        return self.map @ self.describe(rgb)
+
+
+class VisualLocalizer:
+    def __init__(self, navmap, matcher, config: LocalizerConfig) -> None:
+        self.navmap, self.matcher, self.cfg = navmap, matcher, config
+        shared = navmap.shared.setdefault(f"localizer/{id(type(matcher))}/{matcher!r}", {})
+        self._features: dict[int, object] = shared.setdefault("features", {})
+        self._shared = shared
+        self.reset()
+
+    def reset(self) -> None:
+        self.reference: int | None = None
+        self.window = self.cfg.window
+        self.failures = 0
+        self.global_searches = 0
+        self._turn = 0
+
+    @property
+    def descriptors(self) -> GlobalDescriptors:
+        if "descriptors" not in self._shared:
+            run = self.navmap.run
+            rgbs = (run.rgb(i) for i in range(len(run)))
+            path = cache_root(self.navmap.cache_dir) / "localization" / f"{run.key}-vlad.npy"
+            self._shared["descriptors"] = GlobalDescriptors(rgbs, path)
+        return self._shared["descriptors"]
+
+    def map_features(self, i: int):
+        if i not in self._features:
+            self._features[i] = self.matcher.features(self.navmap.view(i))
+        return self._features[i]
+
+    def verify(self, view: View, features, frames) -> list[Candidate]:
+        """The frames whose matches to the live view survive verification."""
+        out = []
+        for f in (int(f) for f in frames):
+            mf = self.map_features(f)
+            m = self.matcher.match_features(features, mf, view, self.navmap.view(f))
+            if len(m) >= self.cfg.min_matches:
+                out.append(Candidate(f, m))
+        return out
+
+    def tracking_order(self, frames: np.ndarray, k: int) -> list[int]:
+        """The reference and k - 1 of the other candidates, taken in turn from one step to
+        the next (so that the whole window, loop partners included, is tried every few
+        steps at the cost of k matches per step)."""
+        r = self.reference
+        others = [int(f) for f in frames if f != r]
+        picked = [r] if r in frames else []
+        if others:
+            start = self._turn % len(others)
+            rotated = others[start:] + others[:start]
+            picked += rotated[: k - len(picked)]
+            self._turn += k - 1
+        return picked
+
+    def candidate_frames(self) -> tuple[np.ndarray, int]:
+        """Frames to rank this step and how many of them to verify."""
+        n = len(self.navmap.run)
+        lost = self.failures >= self.cfg.lost_after
+        if self.reference is None or (
+            lost and (self.failures - self.cfg.lost_after) % self.cfg.global_every == 0
+        ):
+            return np.arange(n), self.cfg.retrieve
+        r = self.reference
+        frames = set(range(max(0, r - self.window), min(n, r + self.window + 1)))
+        for f in range(max(0, r - 1), min(n, r + 2)):
+            for p in self.navmap.loop_partners.get(f, []):
+                frames.update(range(max(0, p - 1), min(n, p + 2)))
+        return np.array(sorted(frames)), self.cfg.verify
+
+    def localize(self, view: View, features) -> list[Candidate]:
+        """Verified candidates for the live view (empty when lost)."""
+        frames, k = self.candidate_frames()
+        global_search = len(frames) == len(self.navmap.run)
+        if global_search:
+            sim = self.descriptors.similarity(view.rgb)[frames]
+            order = frames[np.argsort(-sim, kind="stable")][:k]
+        else:
+            order = self.tracking_order(frames, k)
+        verified = self.verify(view, features, order)
+        if global_search:
+            self.global_searches += 1
+        if verified:
+            self.failures = 0
+            self.window = self.cfg.window
+        else:
+            self.failures += 1
+            self.window = min(self.cfg.max_window, self.window * 2)
+        return verified
+
+
+class OracleLocalizer(VisualLocalizer):
+    """Candidates = the map frames nearest the true live pose (position and heading)."""
+
+    def __init__(self, navmap, matcher, config: LocalizerConfig, pose) -> None:
+        super().__init__(navmap, matcher, config)
+        self.pose = pose
+        states = navmap.run.states
+        self._xy, self._yaw = states[:, :2], states[:, 2]
+
+    def localize(self, view: View, features) -> list[Candidate]:
+        x, y, yaw = self.pose()
+        dyaw = np.abs((self._yaw - yaw + math.pi) % (2 * math.pi) - math.pi)
+        cost = np.linalg.norm(self._xy - [x, y], axis=1) + 0.5 * dyaw
+        return self.verify(view, features, np.argsort(cost, kind="stable")[: self.cfg.retrieve])

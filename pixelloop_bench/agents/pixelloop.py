@@ -1,0 +1,177 @@
+"""The PixelLoop agent: localize the live image against the map frames, carry the chosen
+reference frame's costmap to the matched live pixels, fill the rest of the live costmap by the
+cone rule from the sensor depth, and drive towards low cost (waypoints, CARE, stuck rule).
+
+With loop source `none` this is the no-loop system the tables name after MASt3R-Nav: the same
+agent on a map without loop closures.
+
+Perception runs every `perceive_every` steps; in between the controller's floor memory,
+carried by wheel odometry, keeps the costs it last saw. The reference is the verified
+candidate with the lowest median of its lowest 15 % matched costs (the authors' rule).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from pixelloop_bench.agents.base import AgentContext
+from pixelloop_bench.agents.driving import CostmapDriver
+from pixelloop_bench.agents.localization import (
+    Candidate,
+    LocalizerConfig,
+    OracleLocalizer,
+    VisualLocalizer,
+)
+from pixelloop_bench.perception.types import View
+from pixelloop_bench.protocol.schema import Episode
+from pixelloop_bench.topo.plan import query_costmap
+
+STAGES = ("features", "localize", "match", "costmap", "control")
+
+
+def reference_score(costs: np.ndarray, share: float = 0.15) -> float:
+    """Median of the lowest `share` of the finite costs (inf when there are none)."""
+    costs = np.sort(costs[np.isfinite(costs)])
+    if len(costs) == 0:
+        return float("inf")
+    return float(np.median(costs[: max(1, int(np.ceil(share * len(costs))))]))
+
+
+def _params_of(navmap) -> set[str]:
+    """Parameter names of the map's matcher kind (to know whether it can densify)."""
+    from dataclasses import fields
+
+    from pixelloop_bench.perception.registry import get_matcher
+
+    params = getattr(get_matcher(navmap.matcher_name), "params", None)
+    try:
+        return {f.name for f in fields(params)}
+    except TypeError:
+        return set()
+
+
+class PixelLoopAgent:
+    name = "pixelloop"
+
+    def __init__(
+        self,
+        perceive_every: int = 2,
+        reference_share: float = 0.15,
+        densify_reference: bool = True,
+        live_matcher: dict | None = None,
+        localizer: dict | None = None,
+        controller: dict | None = None,
+    ) -> None:
+        if perceive_every < 1:
+            raise ValueError(f"perceive_every must be >= 1, got {perceive_every}")
+        self.perceive_every = int(perceive_every)
+        self.reference_share = float(reference_share)
+        self.densify_reference = bool(densify_reference)
+        self.live_matcher = dict(live_matcher or {})
+        self.localizer_config = LocalizerConfig(**(localizer or {}))
+        self.driver = CostmapDriver(**(controller or {}))
+        self.debug: dict = {}
+        self.timings: dict[str, float] = {}
+
+    def reset(self, episode: Episode, context: AgentContext) -> None:
+        from pixelloop_bench.perception.registry import get_matcher
+
+        navmap = context.extras.get("navmap")
+        if navmap is None:
+            raise ValueError("the PixelLoop agent needs a map: context.extras['navmap']")
+        self.ctx, self.navmap, self.episode = context, navmap, episode
+        shared = navmap.shared
+        # candidates are verified with sparse matches; the chosen reference is matched again
+        # with densification (when the matcher has it) for a richer live costmap
+        params = dict(self.live_matcher)
+        sparse = {**params, "densify": False} if "densify" in _params_of(navmap) else params
+        for name, p in (("sparse", sparse), ("dense", params)):
+            key = f"live-matcher/{navmap.matcher_name}/{name}/{sorted(p.items())}"
+            if key not in shared:
+                shared[key] = get_matcher(navmap.matcher_name, **p)
+            setattr(self, f"_{name}_matcher", shared[key])
+        self.matcher = self._sparse_matcher
+        self.plan = navmap.goal_plan(episode, context.sensor)
+        if context.extras.get("localization", "visual") == "oracle":
+            if context.privileged is None:
+                raise ValueError("oracle localization needs the live pose (privileged)")
+            pose = context.privileged.pose
+            self.localizer = OracleLocalizer(navmap, self.matcher, self.localizer_config, pose)
+        else:
+            self.localizer = VisualLocalizer(navmap, self.matcher, self.localizer_config)
+        self.driver.reset(context.sensor.camera_height)
+        self._step = 0
+        self.timings = dict.fromkeys(STAGES, 0.0)
+        self.counts = {"perceived": 0, "localized": 0, "lost": 0, "global_searches": 0}
+
+    def choose_reference(self, candidates: list[Candidate]) -> tuple[Candidate, np.ndarray] | None:
+        """The candidate whose matched map pixels have the lowest low-cost median, with the
+        map costs at its matches."""
+        best, best_score, best_vals = None, float("inf"), None
+        for c in candidates:
+            cm = self.plan.costmap(c.frame)
+            px = c.matches.pixels_b
+            vals = cm[px[:, 1], px[:, 0]].astype(np.float64)
+            score = reference_score(vals, self.reference_share)
+            if score < best_score:
+                best, best_score, best_vals = c, score, vals
+        return None if best is None else (best, best_vals)
+
+    def perceive(self, rgb: np.ndarray, depth: np.ndarray) -> np.ndarray:
+        """The live costmap (inf where unknown)."""
+        intr = self.ctx.intrinsics
+        t0 = time.perf_counter()
+        view = View(rgb=rgb, depth=depth, intrinsics=intr, frame_id="live")
+        features = self.matcher.features(view)
+        t1 = time.perf_counter()
+        candidates = self.localizer.localize(view, features)
+        chosen = self.choose_reference(candidates)
+        t2 = time.perf_counter()
+        self.timings["features"] += t1 - t0
+        self.timings["localize"] += t2 - t1
+        self.counts["perceived"] += 1
+        if chosen is None:
+            self.counts["lost"] += 1
+            self.debug.update(reference=None, candidates=[])
+            return np.full(depth.shape, np.inf, np.float32)
+        ref, vals = chosen
+        if self.densify_reference and self._dense_matcher is not self.matcher:
+            mf = self.localizer.map_features(ref.frame)
+            dense = self._dense_matcher.match_features(
+                features, mf, view, self.navmap.view(ref.frame)
+            )
+            if len(dense) >= len(ref.matches):
+                px = dense.pixels_b
+                ref = Candidate(ref.frame, dense)
+                vals = self.plan.costmap(ref.frame)[px[:, 1], px[:, 0]].astype(np.float64)
+        t3 = time.perf_counter()
+        self.timings["match"] += t3 - t2
+        self.localizer.reference = ref.frame
+        self.counts["localized"] += 1
+        costmap = query_costmap(depth, intr, ref.matches.pixels_a, vals)
+        self.timings["costmap"] += time.perf_counter() - t3
+        self.debug.update(
+            reference=ref.frame,
+            candidates=[c.frame for c in candidates],
+            matches=len(ref.matches),
+        )
+        return costmap
+
+    def act(self, observation: dict) -> np.ndarray:
+        depth = np.asarray(observation["depth"], np.float32)
+        perceive = self._step % self.perceive_every == 0
+        self._step += 1
+        if perceive:
+            costmap = self.perceive(observation["rgb"], depth)
+        else:
+            costmap = np.full(depth.shape, np.inf, np.float32)
+        t0 = time.perf_counter()
+        action, debug = self.driver.act(
+            costmap, depth, self.ctx.intrinsics, observation["odometry"]
+        )
+        self.timings["control"] += time.perf_counter() - t0
+        self.counts["global_searches"] = self.localizer.global_searches
+        self.debug.update(costmap=costmap if perceive else None, perceived=perceive, **debug)
+        return action

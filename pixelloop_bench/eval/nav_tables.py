@@ -1,0 +1,133 @@
+"""The navigation table (paper Table II) from episode records: rows agent x loop source,
+columns SR, SPL-S, SPL-A, SSPL (x 100), for all episodes and for the shortcut episodes
+(detour ratio >= 2); the paper's PixelLoop rows in a separate, labelled reference block."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+
+import pandas as pd
+
+from pixelloop_bench.eval import metrics
+from pixelloop_bench.eval.maps import loop_label
+from pixelloop_bench.io import atomic_write_text
+
+COLUMNS = ("SR", "SPL-S", "SPL-A", "SSPL", "SoftSPL")
+# Paper Table II, PixelLoop on HM3D (MASt3R matches, estimated depth): reference only.
+PAPER_PIXELLOOP = (
+    ("GT-Covisibility", 54.79, 91.70, 50.25, 58.39),
+    ("None", 35.62, 80.45, 28.65, 40.70),
+    ("SeqVLAD + UFM", 68.49, 91.15, 62.43, 73.97),
+)
+GROUP = ("agent", "loop_source", "matcher", "depth", "localization", "privileged")
+
+
+def agent_label(agent: str, loop_source: str) -> str:
+    """The no-loop PixelLoop is the MASt3R-Nav-style system of the paper."""
+    if agent == "PixelLoop" and loop_source == "none":
+        return "PixelLoop, no loops (MASt3R-Nav style)"
+    return agent
+
+
+def nav_table(records: Iterable[dict], shortcut_only: bool = False) -> pd.DataFrame:
+    """One row per configuration: the options that shape it and the metrics."""
+    rows = []
+    df = pd.DataFrame(list(records))
+    if df.empty:
+        return pd.DataFrame()
+    if shortcut_only:
+        df = df[df["shortcut"]]
+    for key, group in df.groupby(list(GROUP), sort=False):
+        opts = dict(zip(GROUP, key, strict=True))
+        agg = metrics.aggregate(group.to_dict("records"))
+        rows.append(
+            {
+                "agent": agent_label(opts["agent"], opts["loop_source"]),
+                "loops": loop_label(opts["loop_source"]),
+                "matcher": opts["matcher"],
+                "depth": opts["depth"],
+                "localization": opts["localization"],
+                "privileged": bool(opts["privileged"]),
+                **agg,
+                "errors": int(group["error"].notna().sum()),
+                "steps_median": float(group["steps"].median()),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def speed_table(records: Iterable[dict]) -> pd.DataFrame:
+    """Per configuration: steps per second of the whole loop (agent + simulator) and the
+    milliseconds per step of each stage, over all steps of all episodes; peak memory."""
+    rows = []
+    df = pd.DataFrame(list(records))
+    if df.empty or "timings" not in df:
+        return pd.DataFrame()
+    for key, group in df.groupby(["agent", "loop_source"], sort=False):
+        steps = int(group["steps"].sum())
+        stages: dict[str, float] = {}
+        for t in group["timings"]:
+            for k, v in t.items():
+                stages[k] = stages.get(k, 0.0) + v
+        total = sum(stages.values())
+        row = {"agent": agent_label(*key), "loops": loop_label(key[1]), "steps": steps}
+        row["steps_per_s"] = steps / total if total else float("nan")
+        row.update({f"{k}_ms": 1e3 * v / max(1, steps) for k, v in stages.items()})
+        if "peak_rss_mb" in group:
+            row["peak_rss_mb"] = float(group["peak_rss_mb"].max())
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _markdown(df: pd.DataFrame) -> str:
+    if df.empty:
+        return "(no episodes)\n"
+    cols = list(df.columns)
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for _, r in df.iterrows():
+        cells = []
+        for c in cols:
+            v = r[c]
+            cells.append(f"{v:.1f}" if isinstance(v, float) else str(v))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_nav_tables(records: list[dict], out_dir: str | Path, title: str) -> pd.DataFrame:
+    """results/<run-id>/nav.csv and nav.md; returns the all-episodes table."""
+    out = Path(out_dir)
+    full = nav_table(records)
+    short = nav_table(records, shortcut_only=True)
+    both = pd.concat([full.assign(episodes_set="all"), short.assign(episodes_set="shortcut")])
+    atomic_write_text(out / "nav.csv", both.to_csv(index=False, float_format="%.2f"))
+    n_short = sum(bool(r["shortcut"]) for r in {r["episode"]: r for r in records}.values())
+    paper = pd.DataFrame(PAPER_PIXELLOOP, columns=["loops", "SR", "SPL-S", "SPL-A", "SSPL"])
+    text = [
+        f"# Navigation ({title})",
+        "",
+        "Metrics x 100. SR: success (geodesic distance to the goal <= 0.5 m, checked every "
+        "step); SPL-A: mean over all episodes of S d0 / max(d0, p); SPL-S: the same over "
+        "successes only; SSPL (paper): 1 on success, else SoftSPL; SoftSPL (Habitat): "
+        "max(0, 1 - dT/d0) d0 / max(d0, p). p is the summed displacement. Each row names its "
+        "perception backends (matcher, depth), its localization mode and whether it used "
+        "ground truth (`privileged`).",
+        "",
+        "## All episodes",
+        "",
+        _markdown(full),
+        f"## Shortcut episodes (detour ratio >= 2, {n_short} episodes)",
+        "",
+        _markdown(short),
+        "## Speed (one worker process per core; all stages of every step)",
+        "",
+        _markdown(speed_table(records)),
+        "## Reference: the paper's Table II, PixelLoop on HM3D (not our numbers)",
+        "",
+        "MASt3R matches and estimated depth on HM3D scenes, 73 episodes; quoted for "
+        "comparison only, never mixed with the rows above.",
+        "",
+        _markdown(paper),
+    ]
+    atomic_write_text(out / "nav.md", "\n".join(text))
+    return full

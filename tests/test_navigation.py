@@ -1,0 +1,145 @@
+"""The PixelLoop agent, the navigation table, and smoke episodes that must show real
+behaviour: on a tiny scene whose route makes a long detour, loops shorten the way."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pixelloop_bench.agents.pixelloop import reference_score
+from pixelloop_bench.agents.registry import load_agent_spec
+from pixelloop_bench.eval.nav_tables import nav_table, write_nav_tables
+from pixelloop_bench.eval.runner import EpisodeRunner
+from pixelloop_bench.paths import repo_root
+from pixelloop_bench.protocol.schema import load_protocol
+
+ROOT = repo_root()
+
+
+def test_reference_score_is_the_median_of_the_lowest_share():
+    costs = np.array([9.0, 1.0, np.inf, 3.0, 2.0, 8.0, 7.0, 6.0, 5.0, 4.0, np.nan])
+    # 10 finite costs, lowest 15 % -> ceil(1.5) = 2 of them: 1 and 2
+    assert reference_score(costs, 0.15) == pytest.approx(1.5)
+    assert reference_score(costs, 0.5) == pytest.approx(3.0)
+    assert math.isinf(reference_score(np.array([np.inf, np.nan])))
+
+
+def _record(eid, agent, loops, success, d0, p, d_t, shortcut):
+    from pixelloop_bench.eval import metrics
+
+    return {
+        "episode": eid,
+        "agent": agent,
+        "loop_source": loops,
+        "matcher": "classical",
+        "depth": "noisy",
+        "localization": "visual",
+        "privileged": False,
+        "success": success,
+        "spl": metrics.spl(success, d0, p),
+        "sspl": metrics.sspl(success, d0, p, d_t),
+        "soft_spl": metrics.soft_spl(d0, p, d_t),
+        "shortcut": shortcut,
+        "steps": 10,
+        "error": None,
+    }
+
+
+def test_nav_table_rows_and_shortcut_block(tmp_path):
+    recs = [
+        _record("a", "PixelLoop", "detected", True, 4.0, 5.0, 0.2, True),
+        _record("b", "PixelLoop", "detected", False, 4.0, 8.0, 2.0, False),
+        _record("a", "PixelLoop", "none", False, 4.0, 10.0, 4.0, True),
+        _record("b", "PixelLoop", "none", True, 4.0, 4.0, 0.1, False),
+    ]
+    full = nav_table(recs).set_index("loops")
+    assert full.loc["Detected", "SR"] == 50.0
+    assert full.loc["Detected", "SPL-A"] == pytest.approx(100 * (0.8 + 0.0) / 2)
+    assert full.loc["Detected", "SPL-S"] == pytest.approx(80.0)
+    # SSPL: 1 on success, else progress * d0 / max(d0, p) = 0.5 * 0.5
+    assert full.loc["Detected", "SSPL"] == pytest.approx(100 * (1.0 + 0.25) / 2)
+    assert full.loc["None", "agent"].startswith("PixelLoop, no loops")
+    short = nav_table(recs, shortcut_only=True).set_index("loops")
+    assert short.loc["Detected", "SR"] == 100.0 and short.loc["None", "SR"] == 0.0
+    write_nav_tables(recs, tmp_path, "test")
+    text = (tmp_path / "nav.md").read_text()
+    ours, paper = text.split("## Reference")
+    assert "68.5" in paper and "68.5" not in ours  # the paper's numbers stay in their block
+    assert "Shortcut episodes" in ours and "(detour ratio >= 2, 1 episodes)" in ours
+
+
+@pytest.fixture(scope="module")
+def smoke():
+    return load_protocol(ROOT / "episodes" / "smoke.json")
+
+
+def _run(smoke, cache_dir, episode_id: str, loops: str) -> dict:
+    spec = load_agent_spec(ROOT / "baselines" / "pixelloop.yaml").with_options(loop_source=loops)
+    runner = EpisodeRunner(spec, smoke, cache_dir)
+    try:
+        return runner(next(e for e in smoke.episodes if e.id == episode_id))
+    finally:
+        runner.close()
+
+
+def _start_cost(smoke, cache_dir, episode, loops: str) -> float:
+    """Lowest cost the map gives to what the start frame sees."""
+    from pixelloop_bench.agents.navmap import NavMap
+    from pixelloop_bench.mapping.maprun import load_map_run
+    from pixelloop_bench.scenes.scene import load_scene
+
+    run = load_map_run(load_scene(episode.scene, cache_dir), smoke.sensor, cache_dir=cache_dir)
+    navmap = NavMap(run, loops, "classical", "noisy", cache_dir)
+    return float(np.min(navmap.goal_plan(episode, smoke.sensor).costmap(episode.start_frame)))
+
+
+def test_loops_shorten_a_shortcut_episode(smoke, cache_dir):
+    """tiny_corridor-g1-s0: the route between start and goal frames is ~8x the geodesic.
+    Without loops the map leads the long way round; with the oracle's loops the map knows the
+    shortcut and the agent reaches the goal."""
+    episode = next(e for e in smoke.episodes if e.id == "tiny_corridor-g1-s0")
+    assert episode.detour_ratio > 4
+    with_cost = _start_cost(smoke, cache_dir, episode, "gt-covisibility")
+    without_cost = _start_cost(smoke, cache_dir, episode, "none")
+    assert with_cost < 0.5 * without_cost
+    assert with_cost < 3 * episode.d0
+    with_loops = _run(smoke, cache_dir, episode.id, "gt-covisibility")
+    without = _run(smoke, cache_dir, episode.id, "none")
+    assert with_loops["error"] is None and without["error"] is None
+    assert with_loops["success"]
+    assert with_loops["steps"] < without["steps"]
+    assert with_loops["agent_stats"]["localized"] > 0.6 * with_loops["agent_stats"]["perceived"]
+
+
+def test_an_episode_does_not_depend_on_what_its_worker_ran_before(smoke, cache_dir):
+    """The guarantee behind `--workers N` giving identical results."""
+    spec = load_agent_spec(ROOT / "baselines" / "pixelloop.yaml").with_options(
+        loop_source="gt-covisibility"
+    )
+    runner = EpisodeRunner(spec, smoke, cache_dir)
+    by_id = {e.id: e for e in smoke.episodes}
+    try:
+        first = runner(by_id["tiny_ring-g1-s1"])
+        runner(by_id["tiny_ring-g0-s0"])
+        again = runner(by_id["tiny_ring-g1-s1"])
+    finally:
+        runner.close()
+    assert first["steps"] == again["steps"]
+    assert first["trajectory"] == again["trajectory"]
+
+
+def test_speed_table_sums_stages_over_all_steps():
+    from pixelloop_bench.eval.nav_tables import speed_table
+
+    recs = [
+        {**_record("a", "PixelLoop", "none", True, 4.0, 5.0, 0.2, True), "peak_rss_mb": 300.0},
+        {**_record("b", "PixelLoop", "none", True, 4.0, 5.0, 0.2, True), "peak_rss_mb": 500.0},
+    ]
+    recs[0]["timings"] = {"render": 0.1, "localize": 0.3}
+    recs[1]["timings"] = {"render": 0.1, "localize": 0.5}
+    row = speed_table(recs).iloc[0]
+    assert row["steps_per_s"] == pytest.approx(20 / 1.0)
+    assert row["localize_ms"] == pytest.approx(1e3 * 0.8 / 20)
+    assert row["peak_rss_mb"] == 500.0
