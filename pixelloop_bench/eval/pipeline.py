@@ -17,7 +17,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pixelloop_bench.agents.registry import AgentSpec, load_agent_spec
-from pixelloop_bench.eval.runner import config_key, load_records, run_sweep, single_threaded
+from pixelloop_bench.eval.runner import (
+    config_key,
+    load_records,
+    run_sweep,
+    single_threaded,
+    worker_context,
+)
 from pixelloop_bench.protocol.schema import Protocol, load_protocol
 
 DEFAULT_LOOPS = ("none", "gt-covisibility", "detected")
@@ -114,7 +120,9 @@ def prepare(protocol: Protocol, specs: list[AgentSpec], scenes: list[str], opts:
     args = [(name, protocol, configs, opts.cache_dir) for name in scenes]
     if opts.workers <= 1:
         return [prepare_scene(*a) for a in args]
-    with ProcessPoolExecutor(max_workers=opts.workers, initializer=single_threaded) as pool:
+    with ProcessPoolExecutor(
+        max_workers=opts.workers, mp_context=worker_context(), initializer=single_threaded
+    ) as pool:
         futures = [pool.submit(prepare_scene, *a) for a in args]
         return [f.result() for f in futures]
 

@@ -186,6 +186,14 @@ class EpisodeRunner:
 _WORKER: EpisodeRunner | None = None  # one per pool process, set by its initializer
 
 
+def worker_context():
+    """Worker processes are spawned, not forked: a fork of a process whose OpenMP or OpenCV
+    thread pools are running can deadlock in the child."""
+    import multiprocessing
+
+    return multiprocessing.get_context("spawn")
+
+
 def single_threaded() -> None:
     """One thread per worker process for OpenCV and torch: workers share the cores."""
     import cv2
@@ -270,7 +278,10 @@ def run_sweep(
                 runner.close()
         else:
             with ProcessPoolExecutor(
-                max_workers=workers, initializer=_init_worker, initargs=(spec, protocol, cache_dir)
+                max_workers=workers,
+                mp_context=worker_context(),
+                initializer=_init_worker,
+                initargs=(spec, protocol, cache_dir),
             ) as pool:
                 futures = [pool.submit(_run_in_worker, e) for e in episodes]
                 for fut in as_completed(futures):
