@@ -185,7 +185,8 @@ def run_eval(opts: EvalOptions) -> Path:
     from pixelloop_bench.io import atomic_write_text
 
     atomic_write_text(out / "timings.json", json.dumps(timings, indent=1))
-    log(f"\ntables: {out / 'nav.md'}, {out / 'costmap_mae.md'}, {out / 'loops.md'}")
+    written = [out / n for n in ("nav.md", "costmap_mae.md", "loops.md") if (out / n).exists()]
+    log(f"\ntables: {', '.join(str(p) for p in written)}")
     return out
 
 
