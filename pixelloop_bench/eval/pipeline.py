@@ -166,6 +166,8 @@ def run_eval(opts: EvalOptions) -> Path:
     if opts.pictures:
         draw_pictures(records, protocol, out / "trajectories", opts.pictures, opts.cache_dir)
     depth = specs[0].depth
+    if opts.loop_report and depth == "none":
+        depth = "noisy"
     if opts.loop_report:
         from pixelloop_bench.loops.quality import write_loop_report
 
@@ -175,10 +177,13 @@ def run_eval(opts: EvalOptions) -> Path:
         log(f"written to {out / 'loops.md'}")
         timings["loops_report_s"] = time.perf_counter() - t0
 
-    if opts.costmap_mae:
+    map_specs = [s for s in specs if s.matcher != "none"]
+    if opts.costmap_mae and not map_specs:
+        log("\ncostmap MAE skipped: no agent of this run builds a pixel-level map (matcher none)")
+    elif opts.costmap_mae:
         t0 = time.perf_counter()
         log("\n== costmap MAE (Table I) ==")
-        write_mae(run_id, scenes, protocol, specs[0], opts)
+        write_mae(run_id, scenes, protocol, map_specs[0], opts)
         log(f"written to {out / 'costmap_mae.md'}")
         timings["costmap_mae_s"] = time.perf_counter() - t0
 
