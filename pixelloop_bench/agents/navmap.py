@@ -28,6 +28,7 @@ class NavMap:
         self.loop_source, self.matcher_name, self.depth_name = loop_source, matcher, depth
         self.cache_dir = cache_dir
         self.shared: dict = {}  # per-scene state of agents (e.g. map-frame features)
+        self._views: dict[int, View] = {}  # decoded map frames, read once per scene
 
     @cached_property
     def loops(self):
@@ -76,9 +77,11 @@ class NavMap:
 
     def view(self, i: int) -> View:
         """Map frame i as the robot recorded it: RGB and sensor depth (the map's own)."""
-        return View(
-            rgb=self.run.rgb(i),
-            depth=np.asarray(self.graph.depth[i]),
-            intrinsics=self.run.intrinsics,
-            frame_id=f"{self.run.key}/{i}",
-        )
+        if i not in self._views:
+            self._views[i] = View(
+                rgb=self.run.rgb(i),
+                depth=np.asarray(self.graph.depth[i]),
+                intrinsics=self.run.intrinsics,
+                frame_id=f"{self.run.key}/{i}",
+            )
+        return self._views[i]

@@ -24,7 +24,7 @@ import pandas as pd
 from pixelloop_bench.io import atomic_write_text
 from pixelloop_bench.mapping.maprun import MapRun, load_map_run
 from pixelloop_bench.perception.registry import get_depth_model, get_matcher
-from pixelloop_bench.perception.types import DepthModel, Matcher, Matches
+from pixelloop_bench.perception.types import DepthModel, Matcher, Matches, uses_ground_truth
 from pixelloop_bench.perception.views import map_view
 from pixelloop_bench.scenes.scene import load_scene
 from pixelloop_bench.sim.camera import Intrinsics, SensorSettings, pose_yaw, project, transform
@@ -96,12 +96,6 @@ def loop_pairs(
         keep = np.linspace(0, len(i) - 1, max_pairs).round().astype(int)
         i, j = i[keep], j[keep]
     return [(int(a), int(b)) for a, b in zip(i, j, strict=True)]
-
-
-def uses_ground_truth(matcher: Matcher) -> bool:
-    """Whether the matcher gets poses and rendered depth (the `gt` backend, or one that says
-    so with a `uses_ground_truth` attribute)."""
-    return bool(getattr(matcher, "uses_ground_truth", matcher.name == "gt"))
 
 
 def evaluate_pairs(

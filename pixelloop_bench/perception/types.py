@@ -72,3 +72,9 @@ class DepthModel(Protocol):
     name: str
 
     def __call__(self, gt_depth: np.ndarray, frame_id: str) -> np.ndarray: ...
+
+
+def uses_ground_truth(matcher: Matcher) -> bool:
+    """Whether the matcher gets poses and rendered depth (the `gt` backend, or one that says
+    so with a `uses_ground_truth` attribute)."""
+    return bool(getattr(matcher, "uses_ground_truth", matcher.name == "gt"))

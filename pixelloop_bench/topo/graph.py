@@ -24,7 +24,7 @@ from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from pixelloop_bench.mapping.maprun import MapRun
-from pixelloop_bench.perception.types import DepthModel, Matcher, View
+from pixelloop_bench.perception.types import DepthModel, Matcher, View, uses_ground_truth
 from pixelloop_bench.perception.views import map_view
 from pixelloop_bench.sim.camera import Intrinsics
 from pixelloop_bench.topo.emst import emst
@@ -113,11 +113,6 @@ def normalise_pairs(pairs: Iterable[Sequence[int]], n: int) -> list[tuple[int, i
         if i != j:
             out.add((min(i, j), max(i, j)))
     return sorted(out)
-
-
-def uses_ground_truth(matcher: Matcher) -> bool:
-    """Whether views for this matcher need pose and rendered depth (the `gt` backends)."""
-    return bool(getattr(matcher, "uses_ground_truth", matcher.name == "gt"))
 
 
 class _Views:
