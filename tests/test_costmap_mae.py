@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pandas as pd
 import pytest
@@ -97,3 +98,39 @@ def test_geodesic_reference_on_tiny_scene(tiny_scene, cache_dir):
     assert np.isnan(costs[5][np.isnan(run.depth(5))]).all()
     # Farther along the route is farther away.
     assert np.nanmedian(costs[len(run) // 2]) > np.nanmedian(costs[5])
+
+
+def test_costmap_mae_table_and_pictures_on_a_tiny_scene(tiny_scene, cache_dir, tmp_path):
+    """End to end with the GT-correspondence backend: the GT-Covisibility row is its own
+    GT-correspondence reference (MAE 0), the no-loop map differs from it, and the picture has
+    one column per costmap."""
+    from pixelloop_bench.eval.costmap_mae import write_costmap_mae
+    from pixelloop_bench.eval.maps import run_loops
+    from pixelloop_bench.mapping.maprun import load_map_run
+    from pixelloop_bench.sim.camera import SensorSettings
+
+    sensor = SensorSettings(160, 120)
+    run = load_map_run(tiny_scene, sensor, cache_dir=cache_dir)
+    loops = run_loops("gt-covisibility", run, "gt", cache_dir).as_tuples()
+    assert loops
+    sets = {"None": {"tiny_ring": []}, "GT-Covisibility": {"tiny_ring": loops}}
+    summary = write_costmap_mae(
+        "t",
+        ["tiny_ring"],
+        sensor,
+        "gt",
+        "gt",
+        sets,
+        "smoke",
+        tmp_path,
+        cache_dir=cache_dir,
+        log=lambda *_: None,
+    )
+    mae = summary.set_index(["loops", "reference", "k"])["mae_mean"]
+    for k in (5, 15, 30, 50):
+        assert mae["GT-Covisibility", "gt-correspondence", k] == 0.0
+    assert mae["None", "gt-correspondence", 50] > 0.0
+    assert (tmp_path / "t" / "costmap_mae.md").exists()
+    (picture,) = (tmp_path / "t" / "costmaps").glob("tiny_ring-*.png")
+    img = cv2.imread(str(picture))
+    assert img.shape[1] == 5 * (sensor.width + 2)  # rgb, geodesic, gt-correspondence, 2 maps

@@ -15,7 +15,7 @@ from scipy.spatial.distance import cdist
 from pixelloop_bench.mapping.maprun import load_map_run
 from pixelloop_bench.perception.gt_matcher import GTMatcher
 from pixelloop_bench.sim.camera import Intrinsics, SensorSettings
-from pixelloop_bench.topo.costmap import ObsLayout, brute_force, fill, tiles_from_depth
+from pixelloop_bench.topo.costmap import brute_force, fill_costmaps
 from pixelloop_bench.topo.emst import emst
 from pixelloop_bench.topo.graph import assemble_graph, build_graph
 from pixelloop_bench.topo.plan import Goal, Planner, dijkstra_from, query_costmap
@@ -150,8 +150,10 @@ def test_costmap_fill_equals_brute_force():
     intr = Intrinsics.from_hfov(w, h, 90)
     depth = _synthetic_depth(rng, 3, h, w)
     f, pix, pts, d = _sites(rng, depth[:2], intr, 400)
-    tiles = tiles_from_depth(depth, intr)
-    costs = tiles.to_images(fill(tiles, ObsLayout.build(tiles, f, pix, pts), d))
+    order = np.argsort(f, kind="stable")
+    f, pix, pts, d = f[order], pix[order], pts[order], d[order]
+    start = np.searchsorted(f, np.arange(4))
+    costs = fill_costmaps(depth, intr, start, pix, pts, d)
     for k in range(2):
         ref = brute_force(depth[k], intr, pix[f == k], d[f == k])
         assert np.array_equal(np.isfinite(ref), np.isfinite(costs[k]))
@@ -159,6 +161,40 @@ def test_costmap_fill_equals_brute_force():
         assert np.abs(costs[k][ok] - ref[ok]).max() < 1e-5
         assert np.isinf(costs[k][np.isnan(depth[k])]).all()
     assert np.isinf(costs[2]).all()  # a frame without observations
+
+
+def test_costmap_fill_degenerate_sites():
+    """Duplicate points, equal costs, exactly dominated sites, a site without depth, and a
+    frame whose sites are all unreachable: still brute force."""
+    rng = np.random.default_rng(3)
+    h, w = 37, 70
+    intr = Intrinsics.from_hfov(w, h, 90)
+    depth = _synthetic_depth(rng, 2, h, w)
+    _, pix, pts, d = _sites(rng, depth[:1], intr, 60)
+    pix = np.vstack([pix, pix[:5], pix[5:6]])
+    pts = np.vstack([pts, pts[:5], pts[5:6] + [0.0, 0.0, 0.3]])
+    d = np.concatenate([d, d[:5], d[5:6] + 0.3])  # copies, and one site exactly dominated
+    d[10:14] = d[9]  # ties
+    hole = np.argwhere(np.isnan(depth[0]))[0]
+    pix = np.vstack([pix, [[hole[1], hole[0]]]])
+    pts = np.vstack([pts, [[0.0, 0.0, 1.0]]])
+    d = np.append(d, 0.0)  # no depth at its pixel: not a site
+    m = len(d)
+    costs = fill_costmaps(
+        depth,
+        intr,
+        [0, m, m + 3],
+        np.vstack([pix, pix[:3]]),
+        np.vstack([pts, pts[:3]]),
+        np.append(d, [np.inf] * 3),
+    )
+    ref = brute_force(depth[0], intr, pix, d)
+    ok = np.isfinite(ref)
+    assert np.array_equal(ok, np.isfinite(costs[0]))
+    assert np.abs(costs[0][ok] - ref[ok]).max() < 1e-5
+    assert np.isinf(costs[1]).all()  # its sites are all unreachable
+    with pytest.raises(ValueError, match="inside the 70x37 image"):
+        fill_costmaps(depth[:1], intr, [0, 1], [[70, 0]], [[0.0, 0.0, 1.0]], [0.0])
 
 
 def test_query_costmap_equals_brute_force():

@@ -60,6 +60,12 @@ def sample_goals(graph: TopoGraph, n: int, seed: int = 0) -> list[Goal]:
     return goals
 
 
+def warm_up(planner: Planner) -> None:
+    """Load (or compile) the fill kernel once, so that timings do not include it."""
+    planner.plan(sample_goals(planner.graph, 1, seed=1)[0]).costmap(0)
+    planner._plans.clear()
+
+
 def planning_times(planner: Planner, goals: list[Goal]) -> dict:
     """Median seconds of Dijkstra and of all costmaps per goal (fresh plans)."""
     dij, fill = [], []
@@ -254,9 +260,7 @@ def run_topo_bench(
     )
     for (name, size), graph in graphs.items():
         planner = Planner(graph, cache_size=1)
-        t0 = time.perf_counter()
-        planner.tiles, planner.layout  # noqa: B018 - per-map set-up, timed separately
-        setup = time.perf_counter() - t0
+        warm_up(planner)
         goal_list = sample_goals(graph, goals)
         ours = planning_times(planner, goal_list)
         ref = networkx_reference(planner, goal_list[0])
@@ -267,7 +271,6 @@ def run_topo_bench(
                 "scene": name,
                 "size": f"{size[0]}x{size[1]}",
                 "frames": graph.num_frames,
-                "setup_s": setup,
                 **ours,
                 "plan_s": total,
                 **ref,
@@ -289,7 +292,6 @@ def run_topo_bench(
             "scene",
             "size",
             "frames",
-            "setup_s",
             "dijkstra_s",
             "fill_s",
             "plan_s",
@@ -303,7 +305,7 @@ def run_topo_bench(
     )
     lines += [
         "",
-        "setup_s: per map, not per goal (pixel tiles and observation layout). networkx: the "
+        "Medians over fresh goals; the compiled fill kernel is loaded before timing. networkx: the "
         "same graph; its per-pixel fill is timed on ~2,000 sampled pixels and extrapolated to "
         "all pixels with depth (nx_fill_s); graph conversion to networkx is not counted.",
         "",
@@ -319,7 +321,7 @@ def run_topo_bench(
     for frames in scaling_frames:
         graph = long_graph(base, frames)
         planner = Planner(graph, cache_size=1)
-        planner.tiles, planner.layout  # noqa: B018
+        warm_up(planner)
         t = planning_times(planner, sample_goals(graph, 1))
         scale_rows.append(
             {

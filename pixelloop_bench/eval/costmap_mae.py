@@ -98,8 +98,10 @@ def costmap_mae(
     ks: Sequence[float] = KS,
     cache_dir=None,
     log=print,
+    pictures: str | Path | None = None,
 ) -> pd.DataFrame:
-    """Per-frame scores: one row per (loop source, reference, scene, goal, frame, k)."""
+    """Per-frame scores: one row per (loop source, reference, scene, goal, frame, k). With
+    `pictures`, the costmaps of each scene's first goal are drawn there (`costmap_picture`)."""
     from pixelloop_bench.perception.registry import get_depth_model, get_matcher
     from pixelloop_bench.scenes.scene import load_scene
     from pixelloop_bench.topo.reference import GeodesicSnap, geodesic_costmaps, gt_graph
@@ -118,6 +120,7 @@ def costmap_mae(
         snap = GeodesicSnap.build(scene, run)
         geo = {g["goal"]: geodesic_costmaps(scene, snap, g["position"]) for g in goals}
         ref_cache: dict[tuple, object] = {}
+        shown = {"geodesic": geo[goals[0]["goal"]]}  # costmaps of the first goal, for pictures
         for label, per_scene in loop_sources.items():
             loops = [tuple(p) for p in per_scene.get(name, [])]
             if reference_loops in loop_sources:
@@ -137,6 +140,9 @@ def costmap_mae(
                     refs["gt-correspondence"] = pred
                 else:
                     refs["gt-correspondence"] = ref_planner.plan(g["goal"]).all_costmaps()
+                if g is goals[0]:
+                    shown.setdefault("gt-correspondence", refs["gt-correspondence"])
+                    shown[label] = pred
                 for ref_name, ref in refs.items():
                     for f in range(len(pred)):
                         scores = frame_scores(pred[f], ref[f], ks)
@@ -149,7 +155,21 @@ def costmap_mae(
                 f"{name} [{label}]: {len(loops)} loops, {len(goals)} goals "
                 f"({time.perf_counter() - t0:.0f} s)"
             )
+        if pictures is not None:
+            path = Path(pictures) / f"{name}-{goals[0]['goal'].key}.png"
+            costmap_picture(run, goals[0]["goal"], shown, path)
+            log(f"{name}: costmaps of goal {goals[0]['goal'].key} drawn in {path}")
     return pd.DataFrame(rows)
+
+
+def costmap_picture(run, goal, costmaps: Mapping[str, np.ndarray], path: str | Path) -> None:
+    """The paper's Figure 2 (middle) for one goal: map frames (rows) with the RGB image and
+    each costmap as a colour overlay (columns: the references, then each loop source's
+    prediction; one colour scale), written as PNG."""
+    from pixelloop_bench.io import write_image
+    from pixelloop_bench.topo.pictures import goal_picture
+
+    write_image(path, goal_picture(run, goal, costmaps))
 
 
 def _planner(graph, cache_dir):
@@ -233,6 +253,7 @@ def write_costmap_mae(
     summary."""
     scenes = list(scenes)
     t0 = time.perf_counter()
+    out = Path(out_root) / run_id
     frames = costmap_mae(
         scenes,
         sensor,
@@ -243,9 +264,9 @@ def write_costmap_mae(
         reference_loops,
         cache_dir=cache_dir,
         log=log,
+        pictures=out / "costmaps",
     )
     summary = summarise(frames)
-    out = Path(out_root) / run_id
     atomic_write_text(out / "costmap_mae.csv", summary.to_csv(index=False, float_format="%.5f"))
     backend = f"matcher `{matcher_name}` + depth `{depth_name}`"
     ref_note = (
@@ -261,7 +282,8 @@ def write_costmap_mae(
         f"{n_goals} goals, sensor {sensor.width}x{sensor.height}; every map frame of every "
         f"goal. Cells are mean / median over frames of the share of valid pixels where the "
         f"lowest-k% masks disagree (lower is better). {ref_note}. "
-        f"Computed in {time.perf_counter() - t0:.0f} s.",
+        f"Computed in {time.perf_counter() - t0:.0f} s. Pictures of the costmaps of each "
+        f"scene's first goal (references, then each loop source): `costmaps/`.",
         "",
         markdown_table(summary, f"MAE ({backend})", "mae"),
         markdown_table(summary, f"IoU of the lowest-k% masks ({backend})", "iou"),

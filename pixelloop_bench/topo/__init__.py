@@ -4,8 +4,8 @@ graph      observations, contraction of matched pixels into nodes, per-frame EMS
 emst       exact Euclidean minimum spanning trees (Delaunay + MST, Prim fallback)
 store      cache keys, npz save/load, `ensure_graph`
 plan       goals, Dijkstra, `GoalPlan` (node distances + costmaps), `query_costmap`
-costmap    the exact costmap fill (dominance pruning, seeds and violators)
-envelope   the lower envelope of cones over image tiles (bounds, quarter-tile refinement)
+costmap    the exact costmap fill: inputs grouped by frame, goal site, observation pixels
+cone_fill  its compiled kernel (dominance pruning, tile bounds, per-pixel minimum)
 reference  geodesic and GT-correspondence reference costmaps
 pictures   costmap overlays for one goal
 """

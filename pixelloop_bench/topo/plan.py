@@ -23,8 +23,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from pixelloop_bench.io import atomic_write_bytes
 from pixelloop_bench.sim.camera import Intrinsics
-from pixelloop_bench.topo.costmap import ObsLayout, fill, tiles_from_depth
-from pixelloop_bench.topo.envelope import Tiles
+from pixelloop_bench.topo.costmap import fill_costmaps
 from pixelloop_bench.topo.graph import MIN_EDGE, TopoGraph
 
 
@@ -93,8 +92,16 @@ class GoalPlan:
         """(F, H, W) float32 costmaps of every map frame (metres to the goal, inf where there
         is no depth or no way to the goal)."""
         if self._all is None:
-            tiles, layout = self.planner.tiles, self.planner.layout
-            self._all = tiles.to_images(fill(tiles, layout, self.obs_dist, self._site))
+            g = self.graph
+            self._all = fill_costmaps(
+                g.depth,
+                g.intrinsics,
+                g.frame_start,
+                g.obs_pixel,
+                g.obs_point,
+                self.obs_dist,
+                self._site,
+            )
         return self._all
 
     def costmap(self, frame: int) -> np.ndarray:
@@ -103,15 +110,19 @@ class GoalPlan:
             return self._all[frame]
         if frame not in self._frames:
             g = self.graph
-            frames = np.array([frame])
-            tiles = self.planner.tiles.subset(frames)
             s = g.frame_slice(frame)
-            layout = ObsLayout.build(tiles, g.obs_frame[s] * 0, g.obs_pixel[s], g.obs_point[s])
             site = None
             if self._site is not None and self._site[0] == frame:
                 site = (0, self._site[1], self._site[2])
-            values = fill(tiles, layout, self.obs_dist[s], site)
-            self._frames[frame] = tiles.to_images(values)[0]
+            self._frames[frame] = fill_costmaps(
+                g.depth[frame : frame + 1],
+                g.intrinsics,
+                np.array([0, s.stop - s.start]),
+                g.obs_pixel[s],
+                g.obs_point[s],
+                self.obs_dist[s],
+                site,
+            )[0]
         return self._frames[frame]
 
     def save(self, path: str | Path) -> None:
@@ -127,32 +138,16 @@ class GoalPlan:
 
 
 class Planner:
-    """Plans goals on one map; keeps the map's pixel tiles and an LRU of goal plans (and,
-    with `cache_dir`, goal plans on disk: `<cache_dir>/<goal key>.npz`)."""
+    """Plans goals on one map; keeps an LRU of goal plans (and, with `cache_dir`, goal plans
+    on disk: `<cache_dir>/<goal key>.npz`)."""
 
     def __init__(
-        self,
-        graph: TopoGraph,
-        cache_size: int = 4,
-        cache_dir: str | Path | None = None,
-        tile: int | None = None,
+        self, graph: TopoGraph, cache_size: int = 4, cache_dir: str | Path | None = None
     ) -> None:
         self.graph = graph
         self.cache_size = int(cache_size)
         self.cache_dir = Path(cache_dir) if cache_dir is not None else None
-        self.tile = tile
         self._plans: OrderedDict[Goal, GoalPlan] = OrderedDict()
-
-    @cached_property
-    def tiles(self) -> Tiles:
-        """Goal-independent pixel geometry of all map frames."""
-        return tiles_from_depth(self.graph.depth, self.graph.intrinsics, self.tile)
-
-    @cached_property
-    def layout(self) -> ObsLayout:
-        """Goal-independent layout of the map's observations for the fill."""
-        g = self.graph
-        return ObsLayout.build(self.tiles, g.obs_frame, g.obs_pixel, g.obs_point)
 
     def plan(self, goal: Goal) -> GoalPlan:
         if goal in self._plans:
@@ -195,7 +190,7 @@ class Planner:
             aug = csr_matrix(
                 (
                     np.concatenate([adj.data, weights[order]]),
-                    np.concatenate([adj.indices, nodes[order]]),
+                    np.concatenate([adj.indices, nodes[order].astype(adj.indices.dtype)]),
                     indptr,
                 ),
                 shape=(n + 1, n + 1),
@@ -266,7 +261,6 @@ def query_costmap(
     first = np.ones(len(order), bool)
     first[1:] = flat[order][1:] != flat[order][:-1]
     pixels, values = pixels[order[first]], values[order[first]]
-    tiles = tiles_from_depth(depth, intrinsics)
     z = depth[pixels[:, 1], pixels[:, 0]].astype(np.float64)
     pts = np.column_stack(
         [
@@ -275,5 +269,6 @@ def query_costmap(
             z,
         ]
     )
-    layout = ObsLayout.build(tiles, np.zeros(len(pixels), np.int64), pixels, pts)
-    return tiles.to_images(fill(tiles, layout, values))[0]
+    return fill_costmaps(depth[None], intrinsics, np.array([0, len(pixels)]), pixels, pts, values)[
+        0
+    ]
