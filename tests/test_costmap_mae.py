@@ -130,7 +130,8 @@ def test_costmap_mae_table_and_pictures_on_a_tiny_scene(tiny_scene, cache_dir, t
     for k in (5, 15, 30, 50):
         assert mae["GT-Covisibility", "gt-correspondence", k] == 0.0
     assert mae["None", "gt-correspondence", 50] > 0.0
-    assert (tmp_path / "t" / "costmap_mae.md").exists()
+    text = (tmp_path / "t" / "costmap_mae.md").read_text()
+    assert "### Map sizes" in text and "| tiny_ring | GT-Covisibility |" in text
     (picture,) = (tmp_path / "t" / "costmaps").glob("tiny_ring-*.png")
     img = cv2.imread(str(picture))
     assert img.shape[1] == 5 * (sensor.width + 2)  # rgb, geodesic, gt-correspondence, 2 maps

@@ -99,9 +99,11 @@ def costmap_mae(
     cache_dir=None,
     log=print,
     pictures: str | Path | None = None,
+    map_sizes: list[dict] | None = None,
 ) -> pd.DataFrame:
     """Per-frame scores: one row per (loop source, reference, scene, goal, frame, k). With
-    `pictures`, the costmaps of each scene's first goal are drawn there (`costmap_picture`)."""
+    `pictures`, the costmaps of each scene's first goal are drawn there (`costmap_picture`);
+    `map_sizes` receives the sizes of every predicted map (`TopoGraph.sizes`)."""
     from pixelloop_bench.perception.registry import get_depth_model, get_matcher
     from pixelloop_bench.scenes.scene import load_scene
     from pixelloop_bench.topo.reference import GeodesicSnap, geodesic_costmaps, gt_graph
@@ -133,6 +135,8 @@ def costmap_mae(
             ref_planner = ref_cache[key]
             pred_graph = ensure_graph(run, matcher, depth, loops, cache_dir=cache_dir)
             pred_planner = _planner(pred_graph, cache_dir)
+            if map_sizes is not None:
+                map_sizes.append({"scene": name, "loops": label, **pred_graph.sizes()})
             for g in goals:
                 pred = pred_planner.plan(g["goal"]).all_costmaps()
                 refs = {"geodesic": geo[g["goal"]], "gt-correspondence": None}
@@ -254,6 +258,7 @@ def write_costmap_mae(
     scenes = list(scenes)
     t0 = time.perf_counter()
     out = Path(out_root) / run_id
+    sizes: list[dict] = []
     frames = costmap_mae(
         scenes,
         sensor,
@@ -265,6 +270,7 @@ def write_costmap_mae(
         cache_dir=cache_dir,
         log=log,
         pictures=out / "costmaps",
+        map_sizes=sizes,
     )
     summary = summarise(frames)
     atomic_write_text(out / "costmap_mae.csv", summary.to_csv(index=False, float_format="%.5f"))
@@ -287,6 +293,10 @@ def write_costmap_mae(
         "",
         markdown_table(summary, f"MAE ({backend})", "mae"),
         markdown_table(summary, f"IoU of the lowest-k% masks ({backend})", "iou"),
+        f"### Map sizes ({backend})",
+        "",
+        pd.DataFrame(sizes).to_markdown(index=False, floatfmt=".1f") if sizes else "(none)",
+        "",
     ]
     atomic_write_text(out / "costmap_mae.md", "\n".join(text))
     return summary
