@@ -323,6 +323,39 @@ def cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_strip(args: argparse.Namespace) -> int:
+    """Run one episode per loop source and draw what the agent saw (costmap strips)."""
+    from pixelloop_bench.eval.pipeline import EvalOptions, agent_specs
+    from pixelloop_bench.eval.runner import EpisodeRunner
+    from pixelloop_bench.io import write_image
+    from pixelloop_bench.protocol.schema import load_protocol
+    from pixelloop_bench.viz.costmap_strip import StripRecorder, costmap_strip
+
+    protocol = load_protocol(args.protocol)
+    episode = next((e for e in protocol.episodes if e.id == args.episode), None)
+    if episode is None:
+        raise ValueError(f"{args.protocol}: no episode {args.episode!r}")
+    opts = EvalOptions(
+        protocol=args.protocol,
+        agents=(args.agent,),
+        loop_sources=tuple(_loop_sources(args)),
+        matcher=args.matcher,
+        depth=args.depth,
+        localization=args.localization,
+    )
+    for spec in agent_specs(opts):
+        runner = EpisodeRunner(spec, protocol, args.cache_dir)
+        recorder = StripRecorder()
+        rec = runner(episode, observe=recorder)
+        runner.close()
+        verdict = "success" if rec["success"] else "failure"
+        title = f"{episode.id} [{spec.loop_source}]: {verdict}, {rec['steps']} steps"
+        path = Path(args.out) / f"{episode.id}-{spec.loop_source}.png"
+        write_image(path, costmap_strip(recorder.rows, runner.run, title, args.rows))
+        print(f"{title}; drawn in {path}")
+    return 0
+
+
 def cmd_smoke(args: argparse.Namespace) -> int:
     """Quick end-to-end check on the tiny CI scenes: build, environment check, a short drive."""
     import numpy as np
@@ -469,6 +502,18 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("eval", help="the full benchmark: tables I and II")
     eval_args(p, "episodes/protocol-73.json", None)
     p.set_defaults(func=cmd_eval)
+
+    p = sub.add_parser("strip", help="what an agent saw along one episode (costmap strips)")
+    p.add_argument("--episode", required=True, help="episode id, e.g. bench_0-g1-s2")
+    p.add_argument("--protocol", default="episodes/protocol-73.json")
+    p.add_argument("--agent", default="baselines/pixelloop.yaml")
+    p.add_argument("--loops", nargs="+", default=["none,detected"], help="loop sources")
+    p.add_argument("--matcher", default=None)
+    p.add_argument("--depth", default=None)
+    p.add_argument("--localization", default=None)
+    p.add_argument("--rows", type=int, default=8, help="perceptions drawn, spread evenly")
+    p.add_argument("--out", default="results/strips")
+    p.set_defaults(func=cmd_strip)
 
     p = sub.add_parser("smoke", help="quick check on the tiny CI scenes")
     p.set_defaults(func=cmd_smoke)

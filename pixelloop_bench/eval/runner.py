@@ -14,7 +14,7 @@ import os
 import resource
 import time
 import traceback
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict
 from pathlib import Path
@@ -42,8 +42,11 @@ def run_episode(
     context: AgentContext,
     spec: AgentSpec,
     protocol: Protocol,
+    observe: Callable[[int, dict, object], None] | None = None,
 ) -> dict:
-    """Drive one episode to its end; an agent error ends it as a failure with the error."""
+    """Drive one episode to its end; an agent error ends it as a failure with the error.
+    `observe(step, observation, agent)`, if given, sees every observation right after the
+    agent acted on it (for pictures; it must not change them)."""
     # OpenCV's RANSAC draws from a per-thread generator: reseed it so that an episode does not
     # depend on which episodes its worker ran before (results independent of --workers)
     cv2.setRNGSeed(stable_seed("episode", episode.id) % (2**31))
@@ -60,6 +63,8 @@ def run_episode(
         terminated = truncated = False
         while not (terminated or truncated):
             action = agent.act(obs)
+            if observe is not None:
+                observe(steps, obs, agent)
             t0 = time.perf_counter()
             obs, _, terminated, truncated, info = env.step(action)
             render += time.perf_counter() - t0
@@ -161,7 +166,8 @@ class EpisodeRunner:
         )
         self._scene_name = scene_name
 
-    def __call__(self, episode: Episode) -> dict:
+    def __call__(self, episode: Episode, observe=None) -> dict:
+        """The episode's record (`observe`: see `run_episode`)."""
         self._open(episode.scene)
         if self.run.key != episode.map_run:
             raise ValueError(
@@ -175,7 +181,7 @@ class EpisodeRunner:
         extras = {"navmap": self.navmap, "localization": self.spec.localization}
         context = AgentContext(self.run, sensor, sensor.intrinsics, privileged, extras)
         agent = make_agent(self.spec)
-        return run_episode(self.env, agent, episode, context, self.spec, self.protocol)
+        return run_episode(self.env, agent, episode, context, self.spec, self.protocol, observe)
 
     def close(self) -> None:
         if self._scene_name is not None:
