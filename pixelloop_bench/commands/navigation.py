@@ -1,0 +1,168 @@
+"""Commands that drive agents: eval (the benchmark), strip (what an agent saw), smoke."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from pixelloop_bench.commands import common
+from pixelloop_bench.commands.world import cmd_map_run, cmd_oracle, cmd_scenes, cmd_validate
+
+
+def _eval_options(args: argparse.Namespace, protocol: str, results: str):
+    from pixelloop_bench.eval.pipeline import EvalOptions
+
+    return EvalOptions(
+        protocol=protocol,
+        agents=tuple(args.agents),
+        loop_sources=tuple(common.loop_sources(args)),
+        matcher=args.matcher,
+        depth=args.depth,
+        localization=args.localization,
+        scenes=tuple(args.scenes) if args.scenes else None,
+        run_id=args.run_id,
+        results=results,
+        workers=args.workers,
+        costmap_mae=not args.no_costmap_mae,
+        loop_report=not args.no_loop_report,
+        cache_dir=args.cache_dir,
+    )
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    """The full benchmark: scenes, mapping runs, protocol check, oracle, loops, maps, the
+    costmap-MAE table and the navigation sweeps with their tables."""
+    from pixelloop_bench.eval.pipeline import run_eval
+    from pixelloop_bench.scenes.scene import list_scenes
+
+    t0 = time.perf_counter()
+    opts = _eval_options(args, args.protocol, args.results)
+    scenes = args.scenes or None
+    args.split = "benchmark"
+    print("== scenes ==")
+    args.scenes = scenes
+    cmd_scenes(args)
+    print("\n== mapping runs ==")
+    args.scene = scenes or list_scenes("benchmark")
+    args.width, args.height = 160, 120
+    cmd_map_run(args)
+    print("\n== protocol ==")
+    if cmd_validate(args) != 0:
+        return 1
+    print("\n== geodesic oracle (feasibility and upper bound) ==")
+    oracle_args = argparse.Namespace(**vars(args))
+    oracle_args.out = str(Path(args.results) / "protocol" / "oracle.jsonl")
+    if cmd_oracle(oracle_args) != 0:
+        return 1
+    out = run_eval(opts)
+    print(f"eval done in {(time.perf_counter() - t0) / 60:.1f} min; results in {out}")
+    return 0
+
+
+def cmd_strip(args: argparse.Namespace) -> int:
+    """Run one episode per loop source and draw what the agent saw (costmap strips)."""
+    from pixelloop_bench.eval.pipeline import EvalOptions, agent_specs
+    from pixelloop_bench.eval.runner import EpisodeRunner
+    from pixelloop_bench.io import write_image
+    from pixelloop_bench.protocol.schema import load_protocol
+    from pixelloop_bench.viz.costmap_strip import StripRecorder, costmap_strip
+
+    protocol = load_protocol(args.protocol)
+    episode = next((e for e in protocol.episodes if e.id == args.episode), None)
+    if episode is None:
+        raise ValueError(f"{args.protocol}: no episode {args.episode!r}")
+    opts = EvalOptions(
+        protocol=args.protocol,
+        agents=(args.agent,),
+        loop_sources=tuple(common.loop_sources(args)),
+        matcher=args.matcher,
+        depth=args.depth,
+        localization=args.localization,
+    )
+    for spec in agent_specs(opts):
+        runner = EpisodeRunner(spec, protocol, args.cache_dir)
+        recorder = StripRecorder()
+        rec = runner(episode, observe=recorder)
+        runner.close()
+        verdict = "success" if rec["success"] else "failure"
+        title = f"{episode.id} [{spec.loop_source}]: {verdict}, {rec['steps']} steps"
+        path = Path(args.out) / f"{episode.id}-{spec.loop_source}.png"
+        write_image(path, costmap_strip(recorder.rows, runner.run, title, args.rows))
+        print(f"{title}; drawn in {path}")
+    return 0
+
+
+def cmd_smoke(args: argparse.Namespace) -> int:
+    """Quick end-to-end check on the tiny CI scenes: build, environment check, a short drive."""
+    import numpy as np
+    from gymnasium.utils.env_checker import check_env
+
+    from pixelloop_bench.scenes.scene import list_scenes, load_scene
+    from pixelloop_bench.sim.env import PixelLoopNavEnv
+
+    for name in list_scenes("smoke"):
+        env = PixelLoopNavEnv(load_scene(name, args.cache_dir))
+        check_env(env, skip_render_check=True)
+        env.reset(seed=0)
+        collisions = sum(env.step(np.array([0.05, 0.05]))[4]["collided"] for _ in range(100))
+        env.close()
+        print(f"{name}: environment check passed, 100 steps, {collisions} collided")
+    args.protocol = "episodes/smoke.json"
+    if cmd_validate(args) != 0:
+        return 1
+    args.out, args.workers = "results/smoke/oracle.jsonl", 1
+    if cmd_oracle(args) != 0:
+        return 1
+    from pixelloop_bench.eval.pipeline import EvalOptions, run_eval
+
+    run_eval(
+        EvalOptions(
+            protocol="episodes/smoke.json",
+            run_id="smoke",
+            costmap_mae=False,
+            loop_report=False,
+            workers=1,
+            pictures=2,
+            cache_dir=args.cache_dir,
+        )
+    )
+    return 0
+
+
+def register(sub) -> None:
+    """Add these commands to the `pixelloop-bench` sub-parsers."""
+    p = sub.add_parser("eval", help="the full benchmark: tables I and II")
+    p.add_argument("--protocol", default="episodes/protocol-73.json")
+    p.add_argument("--scenes", nargs="*", default=None, help="a subset of the scenes")
+    p.add_argument("--agents", nargs="+", default=["baselines/pixelloop.yaml"], help="agent files")
+    p.add_argument(
+        "--loops",
+        nargs="+",
+        default=["none,gt-covisibility,detected"],
+        help="loop sources swept (comma or space separated; file:PATH for a pairs file)",
+    )
+    p.add_argument("--matcher", default=None, help="override the agents' matcher (gt, ...)")
+    p.add_argument("--depth", default=None, help="override the agents' depth (gt, noisy)")
+    p.add_argument("--localization", default=None, help="visual or oracle (an ablation)")
+    p.add_argument("--run-id", default=None, help="results/<run-id>/ (default: derived)")
+    p.add_argument("--results", default="results")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--no-costmap-mae", action="store_true", help="skip the Table I stage")
+    p.add_argument("--no-loop-report", action="store_true", help="skip the loop report")
+    p.set_defaults(func=cmd_eval)
+
+    p = sub.add_parser("strip", help="what an agent saw along one episode (costmap strips)")
+    p.add_argument("--episode", required=True, help="episode id, e.g. bench_0-g1-s2")
+    p.add_argument("--protocol", default="episodes/protocol-73.json")
+    p.add_argument("--agent", default="baselines/pixelloop.yaml")
+    p.add_argument("--loops", nargs="+", default=["none,detected"], help="loop sources")
+    p.add_argument("--matcher", default=None)
+    p.add_argument("--depth", default=None)
+    p.add_argument("--localization", default=None)
+    p.add_argument("--rows", type=int, default=8, help="perceptions drawn, spread evenly")
+    p.add_argument("--out", default="results/strips")
+    p.set_defaults(func=cmd_strip)
+
+    p = sub.add_parser("smoke", help="quick check on the tiny CI scenes")
+    p.set_defaults(func=cmd_smoke)

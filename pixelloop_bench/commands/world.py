@@ -1,0 +1,202 @@
+"""Commands for scenes, mapping runs and protocols: scenes, scene-pictures, map-run,
+make-protocol, validate, protocol-pictures, oracle."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from pixelloop_bench.commands import common
+
+
+def cmd_scenes(args: argparse.Namespace) -> int:
+    """Build (or reuse) scenes and print a table of their figures."""
+    import pandas as pd
+
+    from pixelloop_bench.scenes.scene import load_scene, scene_summary
+
+    rows = []
+    for name in common.scene_names(args):
+        t0 = time.perf_counter()
+        scene = load_scene(name, args.cache_dir)
+        rows.append({**scene_summary(scene), "load_s": round(time.perf_counter() - t0, 2)})
+    print(pd.DataFrame(rows).to_string(index=False))
+    return 0
+
+
+def cmd_scene_pictures(args: argparse.Namespace) -> int:
+    """Top-down map and a contact sheet of rendered views per scene."""
+    from pixelloop_bench.io import write_image
+    from pixelloop_bench.scenes.scene import load_scene
+    from pixelloop_bench.viz.topdown import scene_map
+    from pixelloop_bench.viz.views import scene_views
+
+    out = Path(args.out)
+    for name in common.scene_names(args):
+        scene = load_scene(name, args.cache_dir)
+        scene_map(scene).save(out / f"{name}_topdown.png")
+        write_image(out / f"{name}_views.jpg", scene_views(scene))
+        print(f"{name}: {out / f'{name}_topdown.png'}, {out / f'{name}_views.jpg'}")
+    return 0
+
+
+def cmd_map_run(args: argparse.Namespace) -> int:
+    """Build (or reuse) a scene's mapping run and print its figures."""
+    from pixelloop_bench.mapping.maprun import load_map_run
+    from pixelloop_bench.scenes.scene import load_scene
+
+    for name in args.scene:
+        t0 = time.perf_counter()
+        scene = load_scene(name, args.cache_dir)
+        run = load_map_run(scene, common.sensor_settings(args), cache_dir=args.cache_dir)
+        st = run.stats
+        print(
+            f"{name}: {st['length_m']:.1f} m, {len(run)} frames, {st['subtrajectories']} "
+            f"sub-trajectories, {st['revisits']} revisit events ({st['revisits_same_heading']} "
+            f"within 45 deg of the earlier heading, {st['revisits_opposite_heading']} beyond "
+            f"90 deg), coverage {100 * st['coverage']:.1f}% within "
+            f"{run.meta['route_config']['coverage_radius']} m, {time.perf_counter() - t0:.1f} s"
+            f"\n  {run.root}"
+        )
+    return 0
+
+
+def cmd_make_protocol(args: argparse.Namespace) -> int:
+    """Regenerate the named protocol files in episodes/ (deterministic)."""
+    import pandas as pd
+
+    from pixelloop_bench.protocol.catalog import build_protocol, protocol_path, protocol_summary
+
+    for name in args.name:
+        protocol = build_protocol(name, args.cache_dir)
+        path = Path(args.out) if args.out else protocol_path(name)
+        protocol.save(path)
+        print(f"{name}: {len(protocol.episodes)} episodes -> {path}")
+        print(pd.DataFrame(protocol_summary(protocol)).to_string(index=False))
+    return 0
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    """Check a protocol file against the scenes; exit 1 when anything is wrong."""
+    from pixelloop_bench.protocol.schema import ProtocolError, load_protocol
+    from pixelloop_bench.protocol.validate import validate_protocol
+
+    try:
+        protocol = load_protocol(args.protocol)
+    except ProtocolError as exc:
+        print(f"INVALID: {exc}")
+        return 1
+    errors, notes = validate_protocol(protocol, args.cache_dir)
+    for note in notes:
+        print(f"note: {note}")
+    for err in errors:
+        print(f"{args.protocol}: {err}")
+    if errors:
+        print(f"INVALID: {len(errors)} error(s) in {len(protocol.episodes)} episodes")
+        return 1
+    print(f"OK: {len(protocol.episodes)} episodes of {len(protocol.scenes())} scenes are valid")
+    return 0
+
+
+def cmd_protocol_pictures(args: argparse.Namespace) -> int:
+    """Top-down route/episode maps and frame contact sheets per scene of a protocol."""
+    from pixelloop_bench.io import write_image
+    from pixelloop_bench.mapping.maprun import load_map_run
+    from pixelloop_bench.protocol.schema import load_protocol
+    from pixelloop_bench.scenes.scene import load_scene
+    from pixelloop_bench.viz.protocol_maps import frames_sheet, protocol_map
+
+    protocol = load_protocol(args.protocol)
+    out = Path(args.out)
+    for name in protocol.scenes():
+        scene = load_scene(name, args.cache_dir)
+        run = load_map_run(scene, protocol.sensor, cache_dir=args.cache_dir)
+        episodes = [e for e in protocol.episodes if e.scene == name]
+        protocol_map(scene, run, episodes).save(out / f"{name}_protocol.png")
+        write_image(out / f"{name}_frames.jpg", frames_sheet(run))
+        print(f"{name}: {out / f'{name}_protocol.png'}")
+    return 0
+
+
+def cmd_oracle(args: argparse.Namespace) -> int:
+    """Run the geodesic oracle agent over a protocol and print SR, SPL and step counts."""
+    import numpy as np
+    import pandas as pd
+
+    from pixelloop_bench.agents.registry import load_agent_spec
+    from pixelloop_bench.eval.metrics import aggregate
+    from pixelloop_bench.eval.runner import config_key, load_records, run_sweep
+    from pixelloop_bench.io import atomic_write_text
+    from pixelloop_bench.paths import repo_root
+    from pixelloop_bench.protocol.schema import load_protocol
+
+    protocol = load_protocol(args.protocol)
+    spec = load_agent_spec(Path(repo_root() or ".") / "baselines" / "oracle.yaml")
+    run_sweep(protocol, spec, args.out, workers=args.workers, cache_dir=args.cache_dir)
+    records = load_records(args.out, config_key(spec, protocol))
+    rows = []
+    for scene in [*protocol.scenes(), "all"]:
+        mine = [r for r in records if scene in ("all", r["scene"])]
+        agg = aggregate(mine)
+        steps = np.array([r["steps"] for r in mine])
+        rows.append(
+            {
+                "scene": scene,
+                "episodes": agg["episodes"],
+                "SR": round(agg["SR"], 1),
+                "SPL-A": round(agg["SPL-A"], 1),
+                "steps_min": int(steps.min()),
+                "steps_median": int(np.median(steps)),
+                "steps_max": int(steps.max()),
+                "collisions": sum(r["collisions"] for r in mine),
+            }
+        )
+    text = (
+        f"# Oracle agent on {protocol.name}\n\nThe geodesic shortest path, followed with the "
+        f"ground-truth pose under the environment's kinematics ({protocol.sensor.tag}; success "
+        f"at <= {protocol.success_radius} m geodesic, at most {protocol.max_steps} steps).\n\n"
+        + pd.DataFrame(rows).to_markdown(index=False)
+        + "\n"
+    )
+    summary = Path(args.out).with_suffix(".md")
+    atomic_write_text(summary, text)
+    print(text + f"\nwritten to {summary}")
+    return 0 if rows[-1]["SR"] == 100.0 else 1
+
+
+def register(sub) -> None:
+    """Add these commands to the `pixelloop-bench` sub-parsers."""
+    p = sub.add_parser("scenes", help="build scenes and print their figures")
+    common.scene_args(p)
+    p.set_defaults(func=cmd_scenes)
+
+    p = sub.add_parser("scene-pictures", help="top-down maps and rendered views")
+    common.scene_args(p)
+    p.add_argument("--out", default="results/scenes")
+    p.set_defaults(func=cmd_scene_pictures)
+
+    p = sub.add_parser("map-run", help="build (or reuse) mapping runs and print their figures")
+    p.add_argument("--scene", nargs="+", required=True)
+    common.sensor_args(p)
+    p.set_defaults(func=cmd_map_run)
+
+    p = sub.add_parser("make-protocol", help="regenerate protocol files in episodes/")
+    p.add_argument("name", nargs="*", default=["pixelloop-73", "validation", "smoke"])
+    p.add_argument("--out", default=None, help="write here instead of episodes/")
+    p.set_defaults(func=cmd_make_protocol)
+
+    p = sub.add_parser("validate", help="check a protocol file against the scenes")
+    p.add_argument("--protocol", required=True)
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("protocol-pictures", help="route and episode maps per scene")
+    p.add_argument("--protocol", default="episodes/protocol-73.json")
+    p.add_argument("--out", default="results/protocol")
+    p.set_defaults(func=cmd_protocol_pictures)
+
+    p = sub.add_parser("oracle", help="run the geodesic oracle agent over a protocol")
+    p.add_argument("--protocol", default="episodes/protocol-73.json")
+    p.add_argument("--out", default="results/protocol/oracle.jsonl")
+    p.add_argument("--workers", type=int, default=2)
+    p.set_defaults(func=cmd_oracle)

@@ -1,0 +1,38 @@
+"""The command line: every command is there, and bad input ends with a clear error (exit 2)."""
+
+from __future__ import annotations
+
+import pytest
+
+from pixelloop_bench.cli import build_parser, main
+
+COMMANDS = {
+    "scenes", "scene-pictures", "map-run", "make-protocol", "validate", "protocol-pictures",
+    "oracle", "loops", "matching", "costmap-mae", "eval", "strip", "smoke", "bench",
+}  # fmt: skip
+
+
+def test_every_command_is_registered_with_a_handler():
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+    assert set(sub.choices) == COMMANDS
+    for name, p in sub.choices.items():
+        assert callable(p.get_default("func")), name
+
+
+def test_eval_defaults_are_the_headline_sweep():
+    args = build_parser().parse_args(["eval"])
+    assert args.protocol == "episodes/protocol-73.json"
+    assert args.loops == ["none,gt-covisibility,detected"] and args.workers == 2
+    assert args.matcher is None and args.localization is None  # the agent files decide
+
+
+def test_bad_input_exits_2_naming_what_is_wrong(capsys):
+    assert main(["strip", "--episode", "nope", "--protocol", "episodes/smoke.json"]) == 2
+    assert "episodes/smoke.json: no episode 'nope'" in capsys.readouterr().err
+    assert main(["bench", "--only", "nosuch"]) == 2
+    assert "unknown bench section(s) ['nosuch']" in capsys.readouterr().err
+    assert main(["validate", "--protocol", "missing.json"]) == 1
+    assert "missing.json: cannot read" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        main(["no-such-command"])
