@@ -75,8 +75,10 @@ def smoke():
     return load_protocol(ROOT / "episodes" / "smoke.json")
 
 
-def _run(smoke, cache_dir, episode_id: str, loops: str) -> dict:
-    spec = load_agent_spec(ROOT / "baselines" / "pixelloop.yaml").with_options(loop_source=loops)
+def _run(smoke, cache_dir, episode_id: str, loops: str, **options) -> dict:
+    spec = load_agent_spec(ROOT / "baselines" / "pixelloop.yaml").with_options(
+        loop_source=loops, **options
+    )
     runner = EpisodeRunner(spec, smoke, cache_dir)
     try:
         return runner(next(e for e in smoke.episodes if e.id == episode_id))
@@ -111,6 +113,15 @@ def test_loops_shorten_a_shortcut_episode(smoke, cache_dir):
     assert with_loops["success"]
     assert with_loops["steps"] < without["steps"]
     assert with_loops["agent_stats"]["localized"] > 0.6 * with_loops["agent_stats"]["perceived"]
+
+
+def test_gt_perception_gets_the_live_pose_and_rendered_depth(smoke, cache_dir):
+    """The upper-bound backend (gt matcher, gt depth) matches the live image with its true
+    pose and rendered depth, so it stays localized and reaches the shortcut goal."""
+    rec = _run(smoke, cache_dir, "tiny_corridor-g1-s0", "gt-covisibility", matcher="gt", depth="gt")
+    assert rec["error"] is None and rec["matcher"] == "gt"
+    assert rec["success"]
+    assert rec["agent_stats"]["localized"] > 0.75 * rec["agent_stats"]["perceived"]
 
 
 def test_an_episode_does_not_depend_on_what_its_worker_ran_before(smoke, cache_dir):

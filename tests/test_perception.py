@@ -175,6 +175,34 @@ def test_registry_builds_and_registers(monkeypatch):
     register_matcher("missing", "pixelloop_bench.perception.nowhere:Nothing")
     with pytest.raises(ImportError, match="missing"):
         get_matcher("missing")
+    # a "module:Class" path needs no registration (worker processes see it too)
+    path = "pixelloop_bench.perception.classical:ClassicalMatcher"
+    assert get_matcher(path, detector="orb").params.detector == "orb"
+    with pytest.raises(ImportError, match="nowhere"):
+        get_matcher("pixelloop_bench.nowhere:Matcher")
+
+
+def test_a_match_only_matcher_gets_the_two_stage_interface():
+    from pixelloop_bench.perception.gt_matcher import GTMatcher
+    from pixelloop_bench.perception.stages import Pairwise, two_stage
+
+    classical = get_matcher("classical")
+    assert two_stage(classical) is classical  # has features + match_features
+    staged = two_stage(GTMatcher())
+    assert isinstance(staged, Pairwise) and staged.uses_ground_truth and staged.name == "gt"
+    seen = []
+
+    class Mine:
+        name = "mine"
+
+        def match(self, a, b):
+            seen.append((a, b))
+            return Matches.empty()
+
+    mine = two_stage(Mine())
+    assert not mine.uses_ground_truth
+    assert mine.features("view a") == "view a"
+    assert len(mine.match_features("fa", "fb", "a", "b")) == 0 and seen == [("a", "b")]
 
 
 # classical matcher ----------------------------------------------------------------------------

@@ -27,6 +27,8 @@ class Privileged:
 
     pose: Callable[[], tuple[float, float, float]]  # live (x, y, yaw)
     oracle: GeodesicOracle
+    camera_pose: Callable[[], np.ndarray] | None = None  # live (4, 4) camera-to-world
+    rendered_depth: Callable[[], np.ndarray] | None = None  # depth of the live frame
 
 
 @dataclass

@@ -46,6 +46,14 @@ class NavMap:
         return out
 
     @cached_property
+    def ground_truth(self) -> bool:
+        """Whether the map's matcher is a ground-truth backend (views carry poses)."""
+        from pixelloop_bench.perception.registry import get_matcher
+        from pixelloop_bench.perception.types import uses_ground_truth
+
+        return self.matcher_name != "none" and uses_ground_truth(get_matcher(self.matcher_name))
+
+    @cached_property
     def graph(self):
         from pixelloop_bench.eval.maps import run_map
 
@@ -76,12 +84,16 @@ class NavMap:
         return self.planner.plan(goal)
 
     def view(self, i: int) -> View:
-        """Map frame i as the robot recorded it: RGB and sensor depth (the map's own)."""
+        """Map frame i as the robot recorded it: RGB and sensor depth (the map's own); with a
+        ground-truth matcher also its pose and rendered depth."""
         if i not in self._views:
+            gt = self.ground_truth
             self._views[i] = View(
                 rgb=self.run.rgb(i),
                 depth=np.asarray(self.graph.depth[i]),
                 intrinsics=self.run.intrinsics,
                 frame_id=f"{self.run.key}/{i}",
+                pose=self.run.poses[i] if gt else None,
+                gt_depth=self.run.depth(i) if gt else None,
             )
         return self._views[i]

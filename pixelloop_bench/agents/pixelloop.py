@@ -24,7 +24,8 @@ from pixelloop_bench.agents.localization import (
     OracleLocalizer,
     VisualLocalizer,
 )
-from pixelloop_bench.perception.types import View
+from pixelloop_bench.perception.stages import two_stage
+from pixelloop_bench.perception.types import View, uses_ground_truth
 from pixelloop_bench.protocol.schema import Episode
 from pixelloop_bench.topo.plan import query_costmap
 
@@ -85,14 +86,25 @@ class PixelLoopAgent:
         shared = navmap.shared
         # candidates are verified with sparse matches; the chosen reference is matched again
         # with densification (when the matcher has it) for a richer live costmap
-        params = dict(self.live_matcher)
-        sparse = {**params, "densify": False} if "densify" in _params_of(navmap) else params
+        # live_matcher settings tune one backend (e.g. the classical matcher's max_features):
+        # only those the map's matcher has apply
+        known = _params_of(navmap)
+        params = {k: v for k, v in self.live_matcher.items() if k in known}
+        sparse = {**params, "densify": False} if "densify" in known else params
         for name, p in (("sparse", sparse), ("dense", params)):
             key = f"live-matcher/{navmap.matcher_name}/{name}/{sorted(p.items())}"
             if key not in shared:
-                shared[key] = get_matcher(navmap.matcher_name, **p)
+                shared[key] = two_stage(get_matcher(navmap.matcher_name, **p))
             setattr(self, f"_{name}_matcher", shared[key])
         self.matcher = self._sparse_matcher
+        self._ground_truth = uses_ground_truth(self.matcher)
+        if self._ground_truth and (
+            context.privileged is None or context.privileged.camera_pose is None
+        ):
+            raise ValueError(
+                f"matcher {navmap.matcher_name!r} uses ground truth: it needs the live camera "
+                "pose and rendered depth (context.privileged)"
+            )
         self.plan = navmap.goal_plan(episode, context.sensor)
         if context.extras.get("localization", "visual") == "oracle":
             if context.privileged is None:
@@ -123,7 +135,10 @@ class PixelLoopAgent:
         """The live costmap (inf where unknown)."""
         intr = self.ctx.intrinsics
         t0 = time.perf_counter()
-        view = View(rgb=rgb, depth=depth, intrinsics=intr, frame_id="live")
+        pose = gt_depth = None
+        if self._ground_truth:  # the gt backend (an upper bound, named in every table)
+            pose, gt_depth = self.ctx.privileged.camera_pose(), self.ctx.privileged.rendered_depth()
+        view = View(rgb, depth, intr, "live", pose, gt_depth)
         features = self.matcher.features(view)
         t1 = time.perf_counter()
         candidates = self.localizer.localize(view, features)

@@ -30,6 +30,8 @@ from pixelloop_bench.eval import metrics
 from pixelloop_bench.mapping.maprun import load_map_run
 from pixelloop_bench.mapping.route import RouteConfig
 from pixelloop_bench.perception.depth import stable_seed
+from pixelloop_bench.perception.registry import get_matcher
+from pixelloop_bench.perception.types import uses_ground_truth
 from pixelloop_bench.protocol.schema import Episode, Protocol
 from pixelloop_bench.scenes.scene import load_scene
 from pixelloop_bench.sim.env import PixelLoopNavEnv
@@ -142,6 +144,8 @@ class EpisodeRunner:
     def __init__(self, spec: AgentSpec, protocol: Protocol, cache_dir=None) -> None:
         self.spec, self.protocol, self.cache_dir = spec, protocol, cache_dir
         self._scene_name: str | None = None
+        # a ground-truth matcher (the `gt` backend) needs the live pose and rendered depth
+        self._gt_matcher = spec.matcher != "none" and uses_ground_truth(get_matcher(spec.matcher))
 
     def _open(self, scene_name: str) -> None:
         if self._scene_name == scene_name:
@@ -175,8 +179,14 @@ class EpisodeRunner:
                 f"recorded now ({self.run.key}); regenerate the protocol"
             )
         privileged = None
-        if self.spec.privileged or self.spec.localization == "oracle":
-            privileged = Privileged(pose=lambda: self.env.pose, oracle=self.scene.oracle)
+        if self.spec.privileged or self.spec.localization == "oracle" or self._gt_matcher:
+            env = self.env
+            privileged = Privileged(
+                pose=lambda: env.pose,
+                oracle=self.scene.oracle,
+                camera_pose=lambda: env.camera_pose,
+                rendered_depth=lambda: env.rendered_depth,
+            )
         sensor = self.protocol.sensor
         extras = {"navmap": self.navmap, "localization": self.spec.localization}
         context = AgentContext(self.run, sensor, sensor.intrinsics, privileged, extras)

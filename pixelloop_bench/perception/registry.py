@@ -5,6 +5,9 @@ its framework) costs nothing until it is used. To plug in your own matcher:
 
     register_matcher("mine", "my_package.my_module:MyMatcher")
     matcher = get_matcher("mine", some_param=3)  # MyMatcher(some_param=3)
+
+or name it by its path (`matcher: my_package.my_module:MyMatcher` in an agent file), which
+also reaches the worker processes of a sweep.
 """
 
 from __future__ import annotations
@@ -38,16 +41,19 @@ class Registry:
         self.entries[name] = path
 
     def resolve(self, name: str) -> type:
-        if name not in self.entries:
+        """The class registered as `name`, or at `name` itself when it is a "module:Class"
+        path (which works in worker processes too, where nothing was registered)."""
+        path = self.entries.get(name, name if ":" in name else None)
+        if path is None:
             known = ", ".join(sorted(self.entries)) or "none"
-            raise ValueError(f"unknown {self.kind} {name!r}; known: {known}")
-        module, _, attr = self.entries[name].partition(":")
+            raise ValueError(
+                f"unknown {self.kind} {name!r}; known: {known}, or a 'module:Class' path"
+            )
+        module, _, attr = path.partition(":")
         try:
             return getattr(importlib.import_module(module), attr)
         except (ImportError, AttributeError) as exc:
-            raise ImportError(
-                f"cannot load {self.kind} {name!r} from {self.entries[name]!r}: {exc}"
-            ) from exc
+            raise ImportError(f"cannot load {self.kind} {name!r} from {path!r}: {exc}") from exc
 
     def create(self, name: str, **params: object) -> object:
         return self.resolve(name)(**params)

@@ -142,6 +142,11 @@ class PixelLoopNavEnv(gymnasium.Env):
         return self._state
 
     @property
+    def rendered_depth(self) -> np.ndarray:
+        """Rendered depth of the last observation: ground truth, for privileged use only."""
+        return self._frame.depth
+
+    @property
     def camera_pose(self) -> np.ndarray:
         x, y, yaw = self._state
         return camera_pose(x, y, yaw, self.grid.ground_z + self.camera_height)
