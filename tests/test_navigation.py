@@ -70,6 +70,19 @@ def test_nav_table_rows_and_shortcut_block(tmp_path):
     assert "Shortcut episodes" in ours and "(detour ratio >= 2, 1 episodes)" in ours
 
 
+def test_nav_table_marks_every_use_of_ground_truth():
+    """A gt matcher or oracle localization used ground truth, whatever the record's flag."""
+    recs = [_record("a", "PixelLoop", "none", True, 4.0, 5.0, 0.2, False) for _ in range(3)]
+    recs[1]["matcher"], recs[2]["localization"] = "gt", "oracle"
+    table = nav_table(recs)
+    by = {(r.matcher, r.localization): r.privileged for r in table.itertuples()}
+    assert by == {
+        ("classical", "visual"): False,
+        ("gt", "visual"): True,
+        ("classical", "oracle"): True,
+    }
+
+
 @pytest.fixture(scope="module")
 def smoke():
     return load_protocol(ROOT / "episodes" / "smoke.json")

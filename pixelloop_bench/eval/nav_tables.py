@@ -38,6 +38,13 @@ def nav_table(records: Iterable[dict], shortcut_only: bool = False) -> pd.DataFr
         return pd.DataFrame()
     if shortcut_only:
         df = df[df["shortcut"]]
+    # ground truth given to the agent: the privileged option, oracle localization, or a
+    # ground-truth matcher (which sees the live pose and rendered depth)
+    df["privileged"] = (
+        df["privileged"].astype(bool)
+        | (df["localization"] == "oracle")
+        | df["matcher"].map(_ground_truth_matcher)
+    )
     for key, group in df.groupby(list(GROUP), sort=False):
         opts = dict(zip(GROUP, key, strict=True))
         agg = metrics.aggregate(group.to_dict("records"))
@@ -55,6 +62,18 @@ def nav_table(records: Iterable[dict], shortcut_only: bool = False) -> pd.DataFr
             }
         )
     return pd.DataFrame(rows)
+
+
+def _ground_truth_matcher(name: str) -> bool:
+    from pixelloop_bench.perception.registry import get_matcher
+    from pixelloop_bench.perception.types import uses_ground_truth
+
+    if name == "none":
+        return False
+    try:
+        return uses_ground_truth(get_matcher(name))
+    except (ValueError, ImportError, TypeError):
+        return False  # a matcher this process cannot build: its records say what it was
 
 
 def speed_table(records: Iterable[dict]) -> pd.DataFrame:

@@ -89,7 +89,7 @@ def run_episode(
         "matcher": spec.matcher,
         "depth": spec.depth,
         "localization": spec.localization,
-        "privileged": spec.privileged,
+        "privileged": context.privileged is not None,  # ground truth given to the agent
         "protocol": protocol.name,
         "sensor": asdict(protocol.sensor),
         "detour_ratio": episode.detour_ratio,
