@@ -224,6 +224,17 @@ def tiny_graph(tiny_run):
     return build_graph(tiny_run, GTMatcher(), _gt_depth)
 
 
+def test_cached_goal_plan_gives_the_costmaps_of_a_fresh_one(tiny_graph, tmp_path):
+    goal = Goal(12, (40, 30))
+    fresh = Planner(tiny_graph, cache_dir=tmp_path).plan(goal)
+    costs = fresh.all_costmaps()
+    assert (tmp_path / f"{goal.key}.npz").exists()
+    cached = Planner(tiny_graph, cache_dir=tmp_path).plan(goal)  # from the disk
+    assert cached is not fresh and np.array_equal(cached.node_dist, fresh.node_dist)
+    assert np.array_equal(cached.costmap(3), costs[3])
+    assert np.array_equal(cached.all_costmaps(), costs)
+
+
 def test_graph_save_load_roundtrip(tiny_graph, tmp_path):
     path = tmp_path / "g.npz"
     save_graph(tiny_graph, path)

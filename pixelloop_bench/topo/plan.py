@@ -126,14 +126,11 @@ class GoalPlan:
         return self._frames[frame]
 
     def save(self, path: str | Path) -> None:
-        """Node distances (float64) and all costmaps (float16, inf kept) as compressed npz."""
+        """Node distances (float64) as compressed npz. Costmaps are not stored: they are
+        filled again from the distances when needed (about 0.2 s for a whole map at 160 x 120,
+        or a frame at a time), so a cached plan gives exactly the costmaps of a fresh one."""
         buf = io.BytesIO()
-        np.savez_compressed(
-            buf,
-            node_dist=self.node_dist,
-            costmaps=self.all_costmaps().astype(np.float16),
-            snapped=self.snapped,
-        )
+        np.savez_compressed(buf, node_dist=self.node_dist, snapped=self.snapped)
         atomic_write_bytes(path, buf.getvalue())
 
 
@@ -168,9 +165,8 @@ class Planner:
         if path is None or not path.exists():
             return None
         with np.load(path) as z:
-            plan = GoalPlan(self, goal, z["node_dist"], self.goal_site(goal)[2], bool(z["snapped"]))
-            plan._all = z["costmaps"].astype(np.float32)
-        return plan
+            dist, snapped = z["node_dist"], bool(z["snapped"])
+        return GoalPlan(self, goal, dist, self.goal_site(goal)[2], snapped)
 
     def _compute(self, goal: Goal) -> GoalPlan:
         node, edges, site, snapped = self.goal_site(goal)
