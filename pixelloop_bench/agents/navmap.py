@@ -48,10 +48,9 @@ class NavMap:
     @cached_property
     def ground_truth(self) -> bool:
         """Whether the map's matcher is a ground-truth backend (views carry poses)."""
-        from pixelloop_bench.perception.registry import get_matcher
-        from pixelloop_bench.perception.types import uses_ground_truth
+        from pixelloop_bench.perception.registry import matcher_uses_ground_truth
 
-        return self.matcher_name != "none" and uses_ground_truth(get_matcher(self.matcher_name))
+        return matcher_uses_ground_truth(self.matcher_name)
 
     @cached_property
     def graph(self):

@@ -65,13 +65,10 @@ def nav_table(records: Iterable[dict], shortcut_only: bool = False) -> pd.DataFr
 
 
 def _ground_truth_matcher(name: str) -> bool:
-    from pixelloop_bench.perception.registry import get_matcher
-    from pixelloop_bench.perception.types import uses_ground_truth
+    from pixelloop_bench.perception.registry import matcher_uses_ground_truth
 
-    if name == "none":
-        return False
     try:
-        return uses_ground_truth(get_matcher(name))
+        return matcher_uses_ground_truth(name)
     except (ValueError, ImportError, TypeError):
         return False  # a matcher this process cannot build: its records say what it was
 

@@ -30,8 +30,7 @@ from pixelloop_bench.eval import metrics
 from pixelloop_bench.mapping.maprun import load_map_run
 from pixelloop_bench.mapping.route import RouteConfig
 from pixelloop_bench.perception.depth import stable_seed
-from pixelloop_bench.perception.registry import get_matcher
-from pixelloop_bench.perception.types import uses_ground_truth
+from pixelloop_bench.perception.registry import matcher_uses_ground_truth
 from pixelloop_bench.protocol.schema import Episode, Protocol
 from pixelloop_bench.scenes.scene import load_scene
 from pixelloop_bench.sim.env import PixelLoopNavEnv
@@ -145,7 +144,7 @@ class EpisodeRunner:
         self.spec, self.protocol, self.cache_dir = spec, protocol, cache_dir
         self._scene_name: str | None = None
         # a ground-truth matcher (the `gt` backend) needs the live pose and rendered depth
-        self._gt_matcher = spec.matcher != "none" and uses_ground_truth(get_matcher(spec.matcher))
+        self._gt_matcher = matcher_uses_ground_truth(spec.matcher)
 
     def _open(self, scene_name: str) -> None:
         if self._scene_name == scene_name:

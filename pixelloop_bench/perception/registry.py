@@ -90,6 +90,14 @@ def get_matcher(name: str, **params: object) -> Matcher:
     return MATCHERS.create(name, **params)  # type: ignore[return-value]
 
 
+def matcher_uses_ground_truth(name: str) -> bool:
+    """Whether the matcher of this name gets poses and rendered depth (`uses_ground_truth`);
+    False for "none" (agents without a matcher)."""
+    from pixelloop_bench.perception.types import uses_ground_truth
+
+    return name != "none" and uses_ground_truth(get_matcher(name))
+
+
 def get_depth_model(name: str, **params: object) -> DepthModel:
     """A depth model by registered name, built with `params`; ValueError for an unknown name."""
     return DEPTH_MODELS.create(name, **params)  # type: ignore[return-value]
