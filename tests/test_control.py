@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from pixelloop_bench.agents.backtrack import Backtracker
 from pixelloop_bench.agents.bev import ObstacleGrid, birds_eye, free_segments
 from pixelloop_bench.agents.care import CARE
 from pixelloop_bench.agents.controller import WaypointController
@@ -101,3 +102,67 @@ def test_controller_heads_for_low_cost_and_searches_without_costs():
     ctl.reset()
     action, debug = ctl.act(np.full((120, 160), np.inf), depth, INTR, np.zeros(3))
     assert debug["mode"] == "search" and action[0] == 0.0 and abs(action[1]) == 0.1
+
+
+def _drive(bt: Backtracker, fwd: float, turn: float, steps: int) -> None:
+    for _ in range(steps):
+        bt.move(np.array([fwd, 0.0, turn]))
+
+
+def test_backtracker_retraces_the_path_to_the_last_localized_point():
+    bt = Backtracker()
+    bt.reset()
+    _drive(bt, 0.05, 0.0, 20)  # 1 m forward, localized at the end
+    bt.localized()
+    _drive(bt, 0.0, math.pi / 2 / 10, 10)  # turn left 90 degrees
+    _drive(bt, 0.05, 0.0, 30)  # 1.5 m to the left, lost all the way
+    assert bt.target() is None
+    for _ in range(bt.search_steps - 1):
+        bt.searched("search")
+    assert not bt.active  # a full turn is not over yet
+    bt.searched("waypoints")  # anything but searching restarts the count
+    for _ in range(bt.search_steps):
+        bt.searched("search")
+    assert bt.active and bt.retraces == 1
+    # follow the targets with a perfect robot: turn to face each, then drive to it
+    visited = []
+    for _ in range(200):
+        target = bt.target()
+        if target is None:
+            break
+        bearing = math.atan2(target[1], target[0])
+        bt.move(np.array([0.0, 0.0, bearing]))
+        step = min(0.05, float(np.hypot(*target)))
+        bt.move(np.array([step, 0.0, 0.0]))
+        visited.append(bt._pose[:2].copy())
+    assert not bt.active
+    end = bt._pose[:2]
+    assert np.hypot(end[0] - 1.0, end[1]) <= bt.reach + 1e-9  # back where it was localized
+    # the way back is the way it came: along x = 1 (the leg it drove), never cutting across
+    assert max(abs(p[0] - 1.0) for p in visited) < 0.06
+
+
+def test_backtracker_gives_up_without_a_localized_point_and_stops_when_localized():
+    bt = Backtracker()
+    bt.reset()
+    _drive(bt, 0.05, 0.0, 20)
+    for _ in range(bt.search_steps):
+        bt.searched("search")
+    assert not bt.active  # never localized: nowhere to go back to
+    bt.localized()
+    _drive(bt, 0.05, 0.0, 20)
+    for _ in range(bt.search_steps):
+        bt.searched("search")
+    assert bt.active
+    bt.localized()  # relocalized on the way back
+    assert not bt.active and bt.target() is None
+
+
+def test_controller_drives_to_a_given_target_without_costs():
+    pose = camera_pose(0.0, 0.0, 0.0, 0.9)
+    depth = render_depth(scene_points(), pose)
+    ctl = WaypointController()
+    no_costs = np.full((120, 160), np.inf)
+    action, debug = ctl.act(no_costs, depth, INTR, np.zeros(3), target=np.array([1.0, -0.3]))
+    assert debug["mode"] == "retrace" and action[1] < 0  # the target is to the right
+    assert np.allclose(debug["waypoints"][-1], [1.0, -0.3])

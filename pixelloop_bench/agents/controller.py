@@ -66,17 +66,28 @@ class WaypointController:
         return steps * target[None, :]
 
     def act(
-        self, costmap: np.ndarray, depth: np.ndarray, intr: Intrinsics, odometry: np.ndarray
+        self,
+        costmap: np.ndarray,
+        depth: np.ndarray,
+        intr: Intrinsics,
+        odometry: np.ndarray,
+        target: np.ndarray | None = None,
     ) -> tuple[np.ndarray, dict]:
-        """The action for this step and what led to it (for pictures and debugging)."""
+        """The action for this step and what led to it (for pictures and debugging). A
+        robot-frame `target` (x forward, y left), if given, is driven to instead of the
+        lowest cost (retracing the robot's path)."""
         bev = birds_eye(depth, intr, self.camera_height)
         self.memory.move(odometry)
         self.memory.add(bev.floor, costmap.reshape(-1)[bev.floor_pixels], bev.obstacles)
-        floor, cost = self.memory.floor()
         obstacles = self.memory.obstacles()
-        grid = ObstacleGrid(obstacles)
-        wps = self.waypoints(floor, cost, grid)
         debug = {"bev": bev, "obstacles": obstacles}
+        if target is not None:
+            wps = self._line_to(np.asarray(target, np.float64))
+            mode = "retrace"
+        else:
+            floor, cost = self.memory.floor()
+            wps = self.waypoints(floor, cost, ObstacleGrid(obstacles))
+            mode = "waypoints"
         if wps is None:
             return self._search(costmap), {"mode": "search", **debug}
         adjusted = self.care.adjust(wps, obstacles)
@@ -89,7 +100,15 @@ class WaypointController:
         if abs(err) < self.turn_in_place:
             forward = self.limits.max_forward * max(0.0, math.cos(err)) ** 2
         action = np.array([forward, turn], np.float32)
-        return action, {"mode": "waypoints", "waypoints": wps, "adjusted": adjusted, **debug}
+        return action, {"mode": mode, "waypoints": wps, "adjusted": adjusted, **debug}
+
+    def _line_to(self, target: np.ndarray) -> np.ndarray:
+        """Waypoints on the straight line to a robot-frame point (at most `horizon` away)."""
+        dist = float(np.linalg.norm(target))
+        if dist > self.horizon:
+            target = target * (self.horizon / dist)
+        steps = np.arange(1, self.n_waypoints + 1)[:, None] / self.n_waypoints
+        return steps * target[None, :]
 
     def _search(self, costmap: np.ndarray) -> np.ndarray:
         """Turn towards the image half with lower costs; with no costs at all, keep turning.

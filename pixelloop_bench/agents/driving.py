@@ -23,11 +23,17 @@ class CostmapDriver:
         self._last_forward = 0.0
 
     def act(
-        self, costmap: np.ndarray, depth: np.ndarray, intr: Intrinsics, odometry: np.ndarray
+        self,
+        costmap: np.ndarray,
+        depth: np.ndarray,
+        intr: Intrinsics,
+        odometry: np.ndarray,
+        target: np.ndarray | None = None,
     ) -> tuple[np.ndarray, dict]:
-        """(forward, turn) for this step and what led to it."""
+        """(forward, turn) for this step and what led to it (`target`: see
+        `WaypointController.act`)."""
         self.recovery.observe(odometry, self._last_forward)
-        action, debug = self.controller.act(costmap, depth, intr, odometry)
+        action, debug = self.controller.act(costmap, depth, intr, odometry, target)
         if self.recovery.active() or self.recovery.stuck():
             if not self.recovery.active():
                 self.recovery.start(debug["obstacles"])

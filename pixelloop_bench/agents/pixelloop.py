@@ -5,6 +5,9 @@ cone rule from the sensor depth, and drive towards low cost (waypoints, CARE, st
 With loop source `none` this is the no-loop system the tables name after MASt3R-Nav: the same
 agent on a map without loop closures.
 
+When the search in place finds no map frame for a full turn, the agent retraces its path to
+where it was last localized (`agents/backtrack.py`; `retrace: false` turns this off).
+
 Perception runs every `perceive_every` steps; in between the controller's floor memory,
 carried by wheel odometry, keeps the costs it last saw. The reference is the verified
 candidate with the lowest median of its lowest 15 % matched costs (the authors' rule).
@@ -16,6 +19,7 @@ import time
 
 import numpy as np
 
+from pixelloop_bench.agents.backtrack import Backtracker
 from pixelloop_bench.agents.base import AgentContext
 from pixelloop_bench.agents.driving import CostmapDriver
 from pixelloop_bench.agents.localization import (
@@ -64,6 +68,7 @@ class PixelLoopAgent:
         live_matcher: dict | None = None,
         localizer: dict | None = None,
         controller: dict | None = None,
+        retrace: bool = True,
     ) -> None:
         if perceive_every < 1:
             raise ValueError(f"perceive_every must be >= 1, got {perceive_every}")
@@ -73,6 +78,7 @@ class PixelLoopAgent:
         self.live_matcher = dict(live_matcher or {})
         self.localizer_config = LocalizerConfig(**(localizer or {}))
         self.driver = CostmapDriver(**(controller or {}))
+        self.backtrack = Backtracker() if retrace else None
         self.debug: dict = {}
         self.timings: dict[str, float] = {}
 
@@ -114,9 +120,17 @@ class PixelLoopAgent:
         else:
             self.localizer = VisualLocalizer(navmap, self.matcher, self.localizer_config)
         self.driver.reset(context.sensor.camera_height)
+        if self.backtrack is not None:
+            self.backtrack.reset()
         self._step = 0
         self.timings = dict.fromkeys(STAGES, 0.0)
-        self.counts = {"perceived": 0, "localized": 0, "lost": 0, "global_searches": 0}
+        self.counts = {
+            "perceived": 0,
+            "localized": 0,
+            "lost": 0,
+            "global_searches": 0,
+            "retraces": 0,
+        }
 
     def choose_reference(self, candidates: list[Candidate]) -> tuple[Candidate, np.ndarray] | None:
         """The candidate whose matched map pixels have the lowest low-cost median, with the
@@ -178,14 +192,21 @@ class PixelLoopAgent:
         depth = np.asarray(observation["depth"], np.float32)
         perceive = self._step % self.perceive_every == 0
         self._step += 1
+        odometry = observation["odometry"]
+        if self.backtrack is not None:
+            self.backtrack.move(odometry)
         if perceive:
             costmap = self.perceive(observation["rgb"], depth)
+            if self.backtrack is not None and self.debug["reference"] is not None:
+                self.backtrack.localized()
         else:
             costmap = np.full(depth.shape, np.inf, np.float32)
         t0 = time.perf_counter()
-        action, debug = self.driver.act(
-            costmap, depth, self.ctx.intrinsics, observation["odometry"]
-        )
+        target = None if self.backtrack is None else self.backtrack.target()
+        action, debug = self.driver.act(costmap, depth, self.ctx.intrinsics, odometry, target)
+        if self.backtrack is not None:
+            self.backtrack.searched(debug["mode"])
+            self.counts["retraces"] = self.backtrack.retraces
         self.timings["control"] += time.perf_counter() - t0
         self.counts["global_searches"] = self.localizer.global_searches
         self.debug.update(costmap=costmap if perceive else None, perceived=perceive, **debug)
