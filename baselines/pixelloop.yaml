@@ -10,6 +10,9 @@ depth: noisy
 localization: visual
 params:
   perceive_every: 2
+  # after a full turn of in-place search without a match, retrace the odometry path to where
+  # the agent was last localized (val_0, detected loops: 9 of 12 episodes instead of 7)
+  retrace: true
   reference_share: 0.15
   densify_reference: true
   # the live image's matcher (candidates verified sparse, the reference densified)
