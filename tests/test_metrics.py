@@ -54,3 +54,14 @@ def test_aggregate_over_hand_computed_trajectories():
     assert agg["SSPL"] == pytest.approx(100 * (1 + 1 + 0.5 + 0) / 4)
     none = metrics.aggregate([rec(False, 4.0, 6.0, 1.0)])
     assert math.isnan(none["SPL-S"]) and none["SR"] == 0.0
+
+
+def test_episode_seconds_sum_per_configuration():
+    from pixelloop_bench.eval.pipeline import episode_seconds
+
+    recs = [
+        {"agent": "PixelLoop", "loop_source": "none", "wall_s": 10.0},
+        {"agent": "PixelLoop", "loop_source": "detected", "wall_s": 2.5},
+        {"agent": "PixelLoop", "loop_source": "none", "wall_s": 4.5},
+    ]
+    assert episode_seconds(recs) == {"PixelLoop [detected]": 2.5, "PixelLoop [none]": 14.5}

@@ -48,6 +48,16 @@ class EvalOptions:
     log: object = field(default=print, repr=False)
 
 
+def episode_seconds(records: list[dict]) -> dict[str, float]:
+    """Summed wall time of the recorded episodes per agent and loop source: unlike the times
+    of one invocation, it survives resuming (a rerun that only writes the tables adds 0)."""
+    total: dict[str, float] = {}
+    for r in records:
+        key = f"{r['agent']} [{r['loop_source']}]"
+        total[key] = total.get(key, 0.0) + float(r["wall_s"])
+    return {k: round(v, 1) for k, v in sorted(total.items())}
+
+
 def agent_specs(opts: EvalOptions) -> list[AgentSpec]:
     """Every agent file x loop source, with the command line's perception options applied."""
     specs = []
@@ -189,7 +199,8 @@ def run_eval(opts: EvalOptions) -> Path:
 
     from pixelloop_bench.io import atomic_write_text
 
-    atomic_write_text(out / "timings.json", json.dumps(timings, indent=1))
+    summary = {"this_invocation_s": timings, "episodes_wall_s": episode_seconds(records)}
+    atomic_write_text(out / "timings.json", json.dumps(summary, indent=1))
     written = [out / n for n in ("nav.md", "costmap_mae.md", "loops.md") if (out / n).exists()]
     log(f"\ntables: {', '.join(str(p) for p in written)}")
     return out
