@@ -29,7 +29,7 @@ from pixelloop_bench.agents.localization import (
     VisualLocalizer,
 )
 from pixelloop_bench.perception.stages import two_stage
-from pixelloop_bench.perception.types import View, uses_ground_truth
+from pixelloop_bench.perception.types import View
 from pixelloop_bench.protocol.schema import Episode
 from pixelloop_bench.topo.plan import query_costmap
 
@@ -103,7 +103,7 @@ class PixelLoopAgent:
                 shared[key] = two_stage(get_matcher(navmap.matcher_name, **p))
             setattr(self, f"_{name}_matcher", shared[key])
         self.matcher = self._sparse_matcher
-        self._ground_truth = uses_ground_truth(self.matcher)
+        self._ground_truth = navmap.ground_truth
         if self._ground_truth and (
             context.privileged is None or context.privileged.camera_pose is None
         ):
