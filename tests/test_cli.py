@@ -8,7 +8,7 @@ from pixelloop_bench.cli import build_parser, main
 
 COMMANDS = {
     "scenes", "scene-pictures", "map-run", "make-protocol", "validate", "protocol-pictures",
-    "oracle", "loops", "matching", "costmap-mae", "eval", "strip", "smoke", "bench",
+    "oracle", "loops", "matching", "costmap-mae", "eval", "strip", "diagnose", "smoke", "bench",
 }  # fmt: skip
 
 

@@ -1,4 +1,5 @@
-"""Commands that drive agents: eval (the benchmark), strip (what an agent saw), smoke."""
+"""Commands that drive agents: eval (the benchmark), strip (what an agent saw), diagnose (why
+an episode failed), smoke."""
 
 from __future__ import annotations
 
@@ -60,13 +61,10 @@ def cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_strip(args: argparse.Namespace) -> int:
-    """Run one episode per loop source and draw what the agent saw (costmap strips)."""
+def _one_episode(args: argparse.Namespace):
+    """The protocol, the episode `args.episode` and the agent specs (one per loop source)."""
     from pixelloop_bench.eval.pipeline import EvalOptions, agent_specs
-    from pixelloop_bench.eval.runner import EpisodeRunner
-    from pixelloop_bench.io import write_image
     from pixelloop_bench.protocol.schema import load_protocol
-    from pixelloop_bench.viz.costmap_strip import StripRecorder, costmap_strip
 
     protocol = load_protocol(args.protocol)
     episode = next((e for e in protocol.episodes if e.id == args.episode), None)
@@ -80,7 +78,17 @@ def cmd_strip(args: argparse.Namespace) -> int:
         depth=args.depth,
         localization=args.localization,
     )
-    for spec in agent_specs(opts):
+    return protocol, episode, agent_specs(opts)
+
+
+def cmd_strip(args: argparse.Namespace) -> int:
+    """Run one episode per loop source and draw what the agent saw (costmap strips)."""
+    from pixelloop_bench.eval.runner import EpisodeRunner
+    from pixelloop_bench.io import write_image
+    from pixelloop_bench.viz.costmap_strip import StripRecorder, costmap_strip
+
+    protocol, episode, specs = _one_episode(args)
+    for spec in specs:
         runner = EpisodeRunner(spec, protocol, args.cache_dir)
         recorder = StripRecorder()
         rec = runner(episode, observe=recorder)
@@ -90,6 +98,31 @@ def cmd_strip(args: argparse.Namespace) -> int:
         path = Path(args.out) / f"{episode.id}-{spec.loop_source}.png"
         write_image(path, costmap_strip(recorder.rows, runner.run, title, args.rows))
         print(f"{title}; drawn in {path}")
+    return 0
+
+
+def cmd_diagnose(args: argparse.Namespace) -> int:
+    """Run one episode per loop source and write a per-perception table: the true pose (read
+    by the observer, never given to the agent) next to the agent's reference and matches."""
+    from pixelloop_bench.eval.diagnosis import PerceptionLog, summarize
+    from pixelloop_bench.eval.runner import EpisodeRunner
+    from pixelloop_bench.io import atomic_write_text
+
+    protocol, episode, specs = _one_episode(args)
+    for spec in specs:
+        runner = EpisodeRunner(spec, protocol, args.cache_dir)
+        runner.open_scene(episode.scene)
+        env = runner.env
+        log = PerceptionLog(lambda env=env: env.pose, runner.run.states)
+        rec = runner(episode, observe=log)
+        runner.close()
+        table = log.table()
+        path = Path(args.out) / f"{episode.id}-{spec.loop_source}.csv"
+        atomic_write_text(path, table.to_csv(index=False, float_format="%.3f"))
+        verdict = "success" if rec["success"] else f"failure (dT {rec['dT']:.2f} m)"
+        print(f"{episode.id} [{spec.loop_source}]: {verdict}, {rec['steps']} steps; {path}")
+        for k, v in summarize(table).items():
+            print(f"  {k}: {v:.2f}" if isinstance(v, float) else f"  {k}: {v}")
     return 0
 
 
@@ -163,6 +196,19 @@ def register(sub) -> None:
     p.add_argument("--rows", type=int, default=8, help="perceptions drawn, spread evenly")
     p.add_argument("--out", default="results/strips")
     p.set_defaults(func=cmd_strip)
+
+    p = sub.add_parser(
+        "diagnose", help="per-perception table of one episode: true pose next to the reference"
+    )
+    p.add_argument("--episode", required=True, help="episode id, e.g. val_0-g2-s2")
+    p.add_argument("--protocol", default="episodes/validation.json")
+    p.add_argument("--agent", default="baselines/pixelloop.yaml")
+    p.add_argument("--loops", nargs="+", default=["detected"], help="loop sources")
+    p.add_argument("--matcher", default=None)
+    p.add_argument("--depth", default=None)
+    p.add_argument("--localization", default=None)
+    p.add_argument("--out", default="results/diagnosis")
+    p.set_defaults(func=cmd_diagnose)
 
     p = sub.add_parser("smoke", help="quick check on the tiny CI scenes")
     p.set_defaults(func=cmd_smoke)

@@ -146,7 +146,8 @@ class EpisodeRunner:
         # a ground-truth matcher (the `gt` backend) needs the live pose and rendered depth
         self._gt_matcher = matcher_uses_ground_truth(spec.matcher)
 
-    def _open(self, scene_name: str) -> None:
+    def open_scene(self, scene_name: str) -> None:
+        """Load the scene, its map run, environment and map (kept until another scene)."""
         if self._scene_name == scene_name:
             return
         self.close()
@@ -171,7 +172,7 @@ class EpisodeRunner:
 
     def __call__(self, episode: Episode, observe=None) -> dict:
         """The episode's record (`observe`: see `run_episode`)."""
-        self._open(episode.scene)
+        self.open_scene(episode.scene)
         if self.run.key != episode.map_run:
             raise ValueError(
                 f"{episode.id}: protocol map run {episode.map_run} is not the run "

@@ -1,0 +1,72 @@
+"""The per-perception diagnosis: true pose next to the agent's reference, and its summary."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from pixelloop_bench.eval.diagnosis import PerceptionLog, angle_difference, summarize
+
+# three map frames along x, looking +x
+MAP = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
+
+
+def _agent(reference, matches=0, perceived=True):
+    debug = {"perceived": perceived, "reference": reference, "matches": matches, "mode": "cost"}
+    return SimpleNamespace(debug=debug, localizer=SimpleNamespace(window=3))
+
+
+def _log(poses_and_agents):
+    poses = iter([p for p, _ in poses_and_agents])
+    current = {}
+
+    def pose():
+        return current["pose"]
+
+    log = PerceptionLog(pose, MAP)
+    for step, (_, agent) in enumerate(poses_and_agents):
+        current["pose"] = next(poses)
+        log(step, {}, agent)
+    return log
+
+
+def test_angle_difference_wraps():
+    assert angle_difference(np.array([math.pi - 0.1]), -math.pi + 0.1)[0] == pytest.approx(0.2)
+
+
+def test_log_keeps_perceptions_only_and_measures_the_reference_error():
+    log = _log(
+        [
+            ((1.1, 0.0, 0.0), _agent(reference=1, matches=100)),
+            ((1.2, 0.0, 0.0), _agent(reference=None, perceived=False)),  # not a perception
+            ((1.0, 0.0, 0.0), _agent(reference=2, matches=9)),  # wrong by 1 m
+        ]
+    )
+    t = log.table()
+    assert list(t["step"]) == [0, 2]
+    assert list(t["nearest_frame"]) == [1, 1]
+    assert t["reference_m"].tolist() == pytest.approx([0.1, 1.0])
+    assert t["matches"].tolist() == [100, 9]
+
+
+def test_summary_separates_lost_on_and_off_the_route():
+    log = _log(
+        [
+            ((0.0, 0.1, 0.0), _agent(reference=0, matches=200)),
+            ((1.0, 0.0, 0.0), _agent(reference=None)),  # lost on the route
+            ((1.0, 2.0, 0.0), _agent(reference=None)),  # lost 2 m beside it
+            ((2.0, 0.0, math.pi), _agent(reference=None)),  # on it but facing backwards
+            ((2.0, 0.0, 0.0), _agent(reference=0, matches=10)),  # weak and 2 m off: wrong
+        ]
+    )
+    s = summarize(log.table())
+    assert (s["perceptions"], s["localized"], s["lost"]) == (5, 2, 3)
+    assert s["lost_off_route"] == 2
+    assert s["off_route"] == 2
+    assert s["wrong_references"] == 1
+    assert s["weak_references"] == 1
+    assert s["weak_reference_m_median"] == pytest.approx(2.0)
+    assert s["matches_median"] == pytest.approx(105)
