@@ -167,3 +167,18 @@ def test_speed_table_sums_stages_over_all_steps():
     assert row["steps_per_s"] == pytest.approx(20 / 1.0)
     assert row["localize_ms"] == pytest.approx(1e3 * 0.8 / 20)
     assert row["peak_rss_mb"] == 500.0
+
+
+def test_agent_bench_separates_the_agent_from_the_simulator():
+    from pixelloop_bench.bench.agent_bench import repeat_figures
+
+    recs = [
+        {"steps": 10, "success": True, "timings": {"render": 0.2, "features": 0.1}},
+        {"steps": 30, "success": False, "timings": {"render": 0.2, "localize": 0.3}},
+    ]
+    f = repeat_figures(recs)
+    assert (f["steps"], f["successes"]) == (40, 1)
+    assert f["agent_steps_per_s"] == pytest.approx(40 / 0.4)
+    assert f["loop_steps_per_s"] == pytest.approx(40 / 0.8)
+    assert f["render_ms"] == pytest.approx(10.0)
+    assert f["control_ms"] == 0.0

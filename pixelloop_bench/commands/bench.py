@@ -7,6 +7,7 @@ import argparse
 
 def cmd_bench(args: argparse.Namespace) -> int:
     """Timing benchmarks, written as Markdown."""
+    from pixelloop_bench.bench.agent_bench import run_agent_bench
     from pixelloop_bench.bench.loops_bench import run_loops_bench
     from pixelloop_bench.bench.mapping_bench import run_mapping_bench
     from pixelloop_bench.bench.sim_bench import run_sim_bench
@@ -18,6 +19,14 @@ def cmd_bench(args: argparse.Namespace) -> int:
         "mapping": lambda: run_mapping_bench(args.scene, args.cache_dir, repeats=3),
         "loops": lambda: run_loops_bench((args.scene,), cache_dir=args.cache_dir),
         "topo": lambda: run_topo_bench((args.scene,), cache_dir=args.cache_dir),
+        "agent": lambda: run_agent_bench(
+            tuple(args.agents),
+            args.agent_protocol,
+            args.agent_episodes,
+            args.agent_loops,
+            repeats=3,
+            cache_dir=args.cache_dir,
+        ),
     }
     wanted = args.only or list(sections)
     unknown = sorted(set(wanted) - set(sections))
@@ -37,4 +46,13 @@ def register(sub) -> None:
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--only", nargs="*", default=None, help="bench sections to run")
     p.add_argument("--out", default="results/bench.md")
+    p.add_argument(
+        "--agents",
+        nargs="+",
+        default=["baselines/pixelloop.yaml"],
+        help="agent files timed side by side by the agent section",
+    )
+    p.add_argument("--agent-protocol", default="episodes/validation.json")
+    p.add_argument("--agent-episodes", type=int, default=3)
+    p.add_argument("--agent-loops", default="detected")
     p.set_defaults(func=cmd_bench)

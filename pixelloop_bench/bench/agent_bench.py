@@ -1,0 +1,115 @@
+"""Agent speed on one core: the PixelLoop agent (or any agent file) driven through the same
+episodes several times in one process, one OpenCV/torch thread, after a warm-up run that fills
+the per-scene caches (map-frame features, global descriptors, goal plans).
+
+Episodes are deterministic in one process (RANSAC is reseeded per episode), so every repeat is
+the same workload; figures are medians over repeats, and several agent files are timed
+interleaved episode by episode so that their ratio is measured side by side.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+
+import numpy as np
+
+from pixelloop_bench.agents.pixelloop import STAGES
+from pixelloop_bench.eval.pipeline import EvalOptions, agent_specs
+from pixelloop_bench.eval.runner import EpisodeRunner, single_threaded
+from pixelloop_bench.protocol.schema import load_protocol
+
+SIM_STAGES = ("render", "sensor")
+
+
+def repeat_figures(records: list[dict]) -> dict[str, float]:
+    """Steps, successes and per-step milliseconds of each stage over one repeat's episodes;
+    `agent_steps_per_s` counts the agent's stages only, `loop_steps_per_s` adds the
+    simulator (rendering and the depth sensor model)."""
+    steps = sum(r["steps"] for r in records)
+    seconds = {k: sum(r["timings"].get(k, 0.0) for r in records) for k in SIM_STAGES + STAGES}
+    agent = sum(seconds[k] for k in STAGES)
+    out = {"steps": float(steps), "successes": float(sum(r["success"] for r in records))}
+    out.update({f"{k}_ms": 1e3 * v / max(1, steps) for k, v in seconds.items()})
+    out["agent_steps_per_s"] = steps / agent if agent else float("nan")
+    out["loop_steps_per_s"] = steps / (agent + sum(seconds[k] for k in SIM_STAGES))
+    return out
+
+
+def agent_speed(
+    agent_files: tuple[str, ...],
+    protocol_path: str,
+    episodes: int,
+    loop_source: str,
+    repeats: int,
+    cache_dir=None,
+) -> dict[str, list[dict[str, float]]]:
+    """Per agent file, one `repeat_figures` dict per repeat (after one warm-up run)."""
+    single_threaded()
+    protocol = load_protocol(protocol_path)
+    chosen = protocol.episodes[:episodes]
+    opts = EvalOptions(protocol=protocol_path, agents=agent_files, loop_sources=(loop_source,))
+    runners = {
+        path: EpisodeRunner(spec, protocol, cache_dir)
+        for path, spec in zip(agent_files, agent_specs(opts), strict=True)
+    }
+    for runner in runners.values():
+        for ep in chosen:
+            runner(ep)
+    figures: dict[str, list[dict[str, float]]] = {path: [] for path in agent_files}
+    for _ in range(repeats):
+        records: dict[str, list[dict]] = {path: [] for path in agent_files}
+        for ep in chosen:  # agents take turns episode by episode: they share the same load
+            for path, runner in runners.items():
+                records[path].append(runner(ep))
+        for path in agent_files:
+            figures[path].append(repeat_figures(records[path]))
+    for runner in runners.values():
+        runner.close()
+    return figures
+
+
+def run_agent_bench(
+    agent_files: tuple[str, ...] = ("baselines/pixelloop.yaml",),
+    protocol_path: str = "episodes/validation.json",
+    episodes: int = 3,
+    loop_source: str = "detected",
+    repeats: int = 3,
+    cache_dir=None,
+) -> str:
+    """The agent speed section of results/bench.md."""
+    load = os.getloadavg()[0]
+    figures = agent_speed(agent_files, protocol_path, episodes, loop_source, repeats, cache_dir)
+    base = figures[agent_files[0]]
+    cols = [f"{k}_ms" for k in SIM_STAGES + STAGES]
+    lines = [
+        f"## Agent speed, one core ({protocol_path}, first {episodes} episodes, "
+        f"loops {loop_source})",
+        "",
+        f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, load "
+        f"average {load:.1f} at start. One process, one thread; medians over {repeats} "
+        "repeats of the same episodes after a warm-up run (caches filled), the agent files "
+        "taking turns episode by episode. agent steps/s "
+        "counts the agent's stages only, loop steps/s adds rendering and the depth sensor. "
+        "ratio: agent steps/s over the first row's, per repeat, median.",
+        "",
+        "| agent file | steps | successes | agent steps/s | loop steps/s | ratio | "
+        + " | ".join(c.replace("_ms", " ms") for c in cols)
+        + " |",
+        "|" + "---|" * (6 + len(cols)),
+    ]
+    for path, runs in figures.items():
+        med = {k: float(np.median([r[k] for r in runs])) for k in runs[0]}
+        ratio = np.median(
+            [
+                r["agent_steps_per_s"] / b["agent_steps_per_s"]
+                for r, b in zip(runs, base, strict=True)
+            ]
+        )
+        lines.append(
+            f"| {path} | {med['steps']:.0f} | {med['successes']:.0f}/{episodes} | "
+            f"{med['agent_steps_per_s']:.1f} | {med['loop_steps_per_s']:.1f} | {ratio:.2f} | "
+            + " | ".join(f"{med[c]:.1f}" for c in cols)
+            + " |"
+        )
+    return "\n".join(lines + [""])
