@@ -19,6 +19,8 @@ params:
   live_matcher: {max_features: 1000, densify_max_points: 800}
   localizer:
     window: 3
-    verify: 3
+    # candidates matched per perception while tracking: the reference and one other in turn
+    # (val_0, detected loops: 11 of 12 episodes against 9 of 12 with 3; 1.04x the speed)
+    verify: 2
     retrieve: 8
     min_matches: 8
