@@ -70,3 +70,24 @@ def test_summary_separates_lost_on_and_off_the_route():
     assert s["weak_references"] == 1
     assert s["weak_reference_m_median"] == pytest.approx(2.0)
     assert s["matches_median"] == pytest.approx(105)
+
+
+def test_diagnose_command_writes_one_row_per_perception(cache_dir, tmp_path, capsys):
+    import pandas as pd
+
+    from pixelloop_bench.cli import main
+    from pixelloop_bench.paths import repo_root
+
+    protocol = str(repo_root() / "episodes" / "smoke.json")
+    args = ["--cache-dir", str(cache_dir), "diagnose", "--protocol", protocol]
+    args += ["--episode", "tiny_ring-g0-s0", "--loops", "gt-covisibility", "--out", str(tmp_path)]
+    assert main(args) == 0
+    table = pd.read_csv(tmp_path / "tiny_ring-g0-s0-gt-covisibility.csv")
+    out = capsys.readouterr().out
+    assert "tiny_ring-g0-s0 [gt-covisibility]: success" in out
+    assert len(table) > 5
+    assert (table["step"] % 2 == 0).all()  # the agent perceives every second step
+    localized = table["reference"].notna()
+    assert localized.mean() > 0.5
+    assert (table.loc[localized, "reference_m"] < 3.0).all()  # a tiny scene: never far off
+    assert f"perceptions: {len(table)}" in out
