@@ -163,6 +163,17 @@ def cmd_smoke(args: argparse.Namespace) -> int:
     return 0
 
 
+def _one_episode_args(p: argparse.ArgumentParser, protocol: str, example: str, loops: str) -> None:
+    """The options of the commands that run one episode per loop source (strip, diagnose)."""
+    p.add_argument("--episode", required=True, help=f"episode id, e.g. {example}")
+    p.add_argument("--protocol", default=protocol)
+    p.add_argument("--agent", default="baselines/pixelloop.yaml")
+    p.add_argument("--loops", nargs="+", default=[loops], help="loop sources")
+    p.add_argument("--matcher", default=None)
+    p.add_argument("--depth", default=None)
+    p.add_argument("--localization", default=None)
+
+
 def register(sub) -> None:
     """Add these commands to the `pixelloop-bench` sub-parsers."""
     p = sub.add_parser("eval", help="the full benchmark: tables I and II")
@@ -186,13 +197,7 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_eval)
 
     p = sub.add_parser("strip", help="what an agent saw along one episode (costmap strips)")
-    p.add_argument("--episode", required=True, help="episode id, e.g. bench_0-g1-s2")
-    p.add_argument("--protocol", default="episodes/protocol-73.json")
-    p.add_argument("--agent", default="baselines/pixelloop.yaml")
-    p.add_argument("--loops", nargs="+", default=["none,detected"], help="loop sources")
-    p.add_argument("--matcher", default=None)
-    p.add_argument("--depth", default=None)
-    p.add_argument("--localization", default=None)
+    _one_episode_args(p, "episodes/protocol-73.json", "bench_0-g1-s2", "none,detected")
     p.add_argument("--rows", type=int, default=8, help="perceptions drawn, spread evenly")
     p.add_argument("--out", default="results/strips")
     p.set_defaults(func=cmd_strip)
@@ -200,13 +205,7 @@ def register(sub) -> None:
     p = sub.add_parser(
         "diagnose", help="per-perception table of one episode: true pose next to the reference"
     )
-    p.add_argument("--episode", required=True, help="episode id, e.g. val_0-g2-s2")
-    p.add_argument("--protocol", default="episodes/validation.json")
-    p.add_argument("--agent", default="baselines/pixelloop.yaml")
-    p.add_argument("--loops", nargs="+", default=["detected"], help="loop sources")
-    p.add_argument("--matcher", default=None)
-    p.add_argument("--depth", default=None)
-    p.add_argument("--localization", default=None)
+    _one_episode_args(p, "episodes/validation.json", "val_0-g2-s2", "detected")
     p.add_argument("--out", default="results/diagnosis")
     p.set_defaults(func=cmd_diagnose)
 

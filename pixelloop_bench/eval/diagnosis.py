@@ -7,12 +7,13 @@ a diagnosis tool, never part of an agent or a result table.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
+
+from pixelloop_bench.sim.kinematics import wrap_angle
 
 OFF_ROUTE_M = 0.75  # farther than this from every map pose (or turned > OFF_ROUTE_RAD): off route
 OFF_ROUTE_RAD = 0.6
@@ -22,7 +23,7 @@ WRONG_M = 1.5  # a reference frame whose pose is farther than this from the robo
 
 def angle_difference(a: np.ndarray, b: float) -> np.ndarray:
     """|a - b| wrapped to [0, pi]."""
-    return np.abs((np.asarray(a) - b + math.pi) % (2 * math.pi) - math.pi)
+    return np.abs(wrap_angle(np.asarray(a) - b))
 
 
 @dataclass
