@@ -66,9 +66,14 @@ def cmd_make_protocol(args: argparse.Namespace) -> int:
     """Regenerate the named protocol files in episodes/ (deterministic)."""
     import pandas as pd
 
-    from pixelloop_bench.protocol.catalog import build_protocol, protocol_path, protocol_summary
+    from pixelloop_bench.protocol.catalog import (
+        PROTOCOLS,
+        build_protocol,
+        protocol_path,
+        protocol_summary,
+    )
 
-    for name in args.name:
+    for name in args.name or list(PROTOCOLS):
         protocol = build_protocol(name, args.cache_dir)
         path = Path(args.out) if args.out else protocol_path(name)
         protocol.save(path)
@@ -182,7 +187,7 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_map_run)
 
     p = sub.add_parser("make-protocol", help="regenerate protocol files in episodes/")
-    p.add_argument("name", nargs="*", default=["pixelloop-73", "validation", "smoke"])
+    p.add_argument("name", nargs="*", help="protocol names (default: all of them)")
     p.add_argument("--out", default=None, help="write here instead of episodes/")
     p.set_defaults(func=cmd_make_protocol)
 

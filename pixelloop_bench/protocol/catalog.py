@@ -14,14 +14,26 @@ from pixelloop_bench.protocol.schema import Protocol
 from pixelloop_bench.scenes.scene import list_scenes, load_scene
 from pixelloop_bench.sim.camera import SensorSettings
 
-PROTOCOLS: dict[str, tuple[ProtocolConfig, str, str]] = {
-    # name: (generator settings, scene split, file under episodes/)
-    "pixelloop-73": (ProtocolConfig(name="pixelloop-73", seed=73), "benchmark", "protocol-73.json"),
+PROTOCOLS: dict[str, tuple[ProtocolConfig, tuple[str, ...], str]] = {
+    # name: (generator settings, scene splits, file under episodes/)
+    "pixelloop-73": (
+        ProtocolConfig(name="pixelloop-73", seed=73),
+        ("benchmark",),
+        "protocol-73.json",
+    ),
     # tuning episodes on the validation scene (never used for reported numbers)
     "validation": (
         ProtocolConfig(name="validation", seed=11, starts_per_goal=(4, 4), total_episodes=12),
-        "validation",
+        ("validation",),
         "validation.json",
+    ),
+    # a wider tuning set: the validation scene and the three training scenes, 12 episodes
+    # each (never used for reported numbers; the loop detector's vocabulary is trained on
+    # these scenes, so detected loops are easier here than on the benchmark scenes)
+    "tuning": (
+        ProtocolConfig(name="tuning", seed=17, starts_per_goal=(4, 4), total_episodes=48),
+        ("validation", "train"),
+        "tuning.json",
     ),
     "smoke": (
         ProtocolConfig(
@@ -34,7 +46,7 @@ PROTOCOLS: dict[str, tuple[ProtocolConfig, str, str]] = {
             min_goal_separation=2.0,
             goal_depth=(0.8, 2.5),
         ),
-        "smoke",
+        ("smoke",),
         "smoke.json",
     ),
 }
@@ -54,11 +66,11 @@ def build_protocol(name: str, cache_dir=None, sensor: SensorSettings | None = No
     """Generate a named protocol from its scenes (deterministic)."""
     if name not in PROTOCOLS:
         raise ValueError(f"unknown protocol {name!r}; known: {', '.join(PROTOCOLS)}")
-    cfg, split, _ = PROTOCOLS[name]
+    cfg, splits, _ = PROTOCOLS[name]
     sensor = sensor or SensorSettings()
     pairs = []
     route_configs = {}
-    for scene_name in list_scenes(split):
+    for scene_name in [n for split in splits for n in list_scenes(split)]:
         scene = load_scene(scene_name, cache_dir)
         route = RouteConfig.for_split(scene.split)
         pairs.append((scene, load_map_run(scene, sensor, route, cache_dir)))
