@@ -158,6 +158,25 @@ def test_backtracker_gives_up_without_a_localized_point_and_stops_when_localized
     assert not bt.active and bt.target() is None
 
 
+def test_backtracker_ignores_weak_localizations():
+    bt = Backtracker(mark_matches=20)
+    bt.reset()
+    _drive(bt, 0.05, 0.0, 20)
+    bt.localized(25)  # marked at x = 1
+    _drive(bt, 0.05, 0.0, 20)  # on to x = 2, lost
+    for _ in range(bt.search_steps - 1):
+        bt.searched("search")
+    bt.localized(8)  # weak: does not restart the count of search steps ...
+    bt.searched("search")
+    assert bt.active  # ... so the full turn ends here and the retrace starts
+    bt.localized(8)  # nor does it stop the retrace, nor mark x = 2
+    assert bt.active
+    target = bt.target()
+    assert target is not None and target[0] < 0  # heading back
+    bt.localized(20)
+    assert not bt.active
+
+
 def test_controller_drives_to_a_given_target_without_costs():
     pose = camera_pose(0.0, 0.0, 0.0, 0.9)
     depth = render_depth(scene_points(), pose)

@@ -7,6 +7,10 @@ drove (wheel odometry integrated in the episode's own frame, one point per `spac
 and marks the points at which it was localized. After `search_steps` steps of in-place search
 (a full turn at the default limits) it retraces the path, the way it came and so free of
 obstacles, to the last marked point; if the search fails there too, to the marked point before.
+
+With `mark_matches` > 0 only a localization verified by at least that many matches marks the
+path and ends a search or a retrace: an agent off the route that now and then verifies a
+weak, often wrong, reference would otherwise mark the spot where it turns and never leave it.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ class Backtracker:
     search_steps: int = 63  # in-place search steps before retracing (2 pi / 0.1 rad)
     reach: float = 0.15  # a path point within this distance is reached
     max_points: int = 2000
+    mark_matches: int = 0  # weaker localizations are ignored (0: none is)
     _pose: np.ndarray = field(default_factory=lambda: np.zeros(3), init=False)
     _path: list = field(default_factory=list, init=False)  # [x, y, localized]
     _searching: int = field(default=0, init=False)
@@ -55,8 +60,11 @@ class Backtracker:
             if len(self._path) > self.max_points:
                 del self._path[0]
 
-    def localized(self) -> None:
-        """The agent verified a reference here: mark the spot and stop retracing."""
+    def localized(self, matches: int | None = None) -> None:
+        """The agent verified a reference here (with `matches` matches): mark the spot and
+        stop retracing, unless the reference is weaker than `mark_matches`."""
+        if matches is not None and matches < self.mark_matches:
+            return
         self._goal = None
         self._searching = 0
         self._path.append([self._pose[0], self._pose[1], True])

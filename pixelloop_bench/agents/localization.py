@@ -6,9 +6,11 @@ VLAD of dense RootSIFT on the loop detector's vocabulary) ranks them and the bes
 are verified by the matcher. Afterwards only a window of frames around the last reference,
 plus the frames it closes loops with, are candidates: each step verifies the reference and
 `verify - 1` others taken in turn (the whole window every few steps); when too few
-matches survive, the window widens step by step, and after `lost_after` failures the search
-goes global again, once every `global_every` perceptions while lost. A candidate is
-verified when the matcher keeps at least `min_matches`.
+matches survive, the window widens step by step (relocalization: with `relocalize` > 0 the
+global descriptor ranks the widened window and its best `relocalize` frames are verified),
+and after `lost_after` failures the search goes global again, once every `global_every`
+perceptions while lost. A candidate is verified when the matcher keeps at least
+`min_matches`.
 
 `OracleLocalizer` (an ablation, named in the tables) picks the map frames whose poses are
 nearest the true live pose instead of retrieving them.
@@ -38,11 +40,15 @@ class LocalizerConfig:
     lost_after: int = 4  # failed steps before a global search
     global_every: int = 4  # while lost, one global search per this many perceptions (the
     # others search the widened window: a global search matches `retrieve` frames)
+    relocalize: int = 0  # after a failed perception, verify the widened window's best frames
+    # by global descriptor, this many; 0: take them in turn, `verify` per step, as tracking
 
     def __post_init__(self) -> None:
         values = (self.window, self.verify, self.retrieve, self.min_matches, self.lost_after)
         if min(*values, self.global_every) < 1:
             raise ValueError(f"localizer settings must be >= 1: {self}")
+        if self.relocalize < 0:
+            raise ValueError(f"relocalize must be >= 0, got {self.relocalize}")
 
 
 @dataclass
@@ -139,7 +145,7 @@ class VisualLocalizer:
         return picked
 
     def candidate_frames(self) -> tuple[np.ndarray, int]:
-        """Frames to rank this step and how many of them to verify."""
+        """Frames to choose from this step and how many of them to verify."""
         n = len(self.navmap.run)
         lost = self.failures >= self.cfg.lost_after
         if self.reference is None or (
@@ -157,7 +163,9 @@ class VisualLocalizer:
         """Verified candidates for the live view (empty when lost)."""
         frames, k = self.candidate_frames()
         global_search = len(frames) == len(self.navmap.run)
-        if global_search:
+        relocalizing = not global_search and self.failures > 0 and self.cfg.relocalize > 0
+        if global_search or relocalizing:
+            k = self.cfg.relocalize if relocalizing else k
             sim = self.descriptors.similarity(view.rgb)[frames]
             order = frames[np.argsort(-sim, kind="stable")][:k]
         else:

@@ -6,7 +6,8 @@ With loop source `none` this is the no-loop system the tables name after MASt3R-
 agent on a map without loop closures.
 
 When the search in place finds no map frame for a full turn, the agent retraces its path to
-where it was last localized (`agents/backtrack.py`; `retrace: false` turns this off).
+where it was last localized (`agents/backtrack.py`; `retrace: false` turns this off, a
+mapping sets the `Backtracker`'s fields).
 
 Perception runs every `perceive_every` steps; in between the controller's floor memory,
 carried by wheel odometry, keeps the costs it last saw. The reference is the verified
@@ -68,7 +69,7 @@ class PixelLoopAgent:
         live_matcher: dict | None = None,
         localizer: dict | None = None,
         controller: dict | None = None,
-        retrace: bool = True,
+        retrace: bool | dict = True,
     ) -> None:
         if perceive_every < 1:
             raise ValueError(f"perceive_every must be >= 1, got {perceive_every}")
@@ -78,7 +79,10 @@ class PixelLoopAgent:
         self.live_matcher = dict(live_matcher or {})
         self.localizer_config = LocalizerConfig(**(localizer or {}))
         self.driver = CostmapDriver(**(controller or {}))
-        self.backtrack = Backtracker() if retrace else None
+        if isinstance(retrace, dict):
+            self.backtrack = Backtracker(**retrace)
+        else:
+            self.backtrack = Backtracker() if retrace else None
         self.debug: dict = {}
         self.timings: dict[str, float] = {}
 
@@ -166,6 +170,7 @@ class PixelLoopAgent:
             self.debug.update(reference=None, candidates=[])
             return np.full(depth.shape, np.inf, np.float32)
         ref, vals = chosen
+        verified = len(ref.matches)  # the sparse, verified matches (before densification)
         if self.densify_reference and self._dense_matcher is not self.matcher:
             mf = self.localizer.map_features(ref.frame)
             dense = self._dense_matcher.match_features(
@@ -185,6 +190,7 @@ class PixelLoopAgent:
             reference=ref.frame,
             candidates=[c.frame for c in candidates],
             matches=len(ref.matches),
+            verified_matches=verified,
         )
         return costmap
 
@@ -198,7 +204,7 @@ class PixelLoopAgent:
         if perceive:
             costmap = self.perceive(observation["rgb"], depth)
             if self.backtrack is not None and self.debug["reference"] is not None:
-                self.backtrack.localized()
+                self.backtrack.localized(self.debug["verified_matches"])
         else:
             costmap = np.full(depth.shape, np.inf, np.float32)
         t0 = time.perf_counter()
