@@ -24,3 +24,7 @@ params:
     verify: 2
     retrieve: 8
     min_matches: 8
+    # after a failed perception, rank the widened window by the global descriptor and verify
+    # its best 8 frames instead of 2 in turn (tuning protocol, detected loops: 16 of 31
+    # episodes against 12 of 31, 4 gained and none lost)
+    relocalize: 8

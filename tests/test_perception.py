@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
 from dataclasses import replace
@@ -22,6 +23,7 @@ from pixelloop_bench.perception.precision import (
     evaluate_pairs,
     reprojection_errors,
     summarize,
+    viewpoint_pairs,
     window_pairs,
     write_matching_report,
 )
@@ -326,6 +328,26 @@ def test_window_pairs():
         (3, 4),
     ]
     assert window_pairs(7, 1, stride=3) == [(0, 1), (3, 4)]
+
+
+def test_viewpoint_pairs_fall_in_their_bins():
+    from types import SimpleNamespace
+
+    from pixelloop_bench.sim.camera import camera_pose
+
+    # 40 cameras 0.1 m apart along x, turning 3 degrees per frame
+    poses = np.stack([camera_pose(0.1 * k, 0.0, math.radians(3 * k), 0.9) for k in range(40)])
+    bins = viewpoint_pairs(SimpleNamespace(poses=poses), per_bin=4, min_gap=5)
+    assert len(bins) == 12 and all(len(p) <= 4 for p in bins.values())
+    # frame gap g: 0.1 g metres and 3 g degrees apart
+    assert {j - i for i, j in bins["view 0.5-1 m 0-20 deg"]} <= {5, 6}
+    assert {j - i for i, j in bins["view 1-1.5 m 20-40 deg"]} <= {10, 11, 12, 13}
+    assert bins["view 0-0.5 m 0-20 deg"] == []  # closer than 0.5 m is closer than 5 frames
+    assert bins["view 1.5-2.5 m 0-20 deg"] == []  # 15 frames apart is 45 degrees
+    assert len(bins["view 1.5-2.5 m 40-60 deg"]) == 4
+    for name, pairs in bins.items():
+        for i, j in pairs:
+            assert j - i >= 5, name
 
 
 def test_evaluate_and_summarize(tiny_run, matcher):

@@ -1,6 +1,6 @@
 # Ablation: the PixelLoop agent as it was before `verify` was tuned to 2, verifying the
-# reference and two other window frames per perception (the agent of the stop-10 reference
-# results). `pixelloop-bench bench --only agent --agents baselines/pixelloop.yaml
+# reference and two other window frames per perception, and before ranked relocalization
+# (`relocalize`, off here). `pixelloop-bench bench --only agent --agents baselines/pixelloop.yaml
 # baselines/ablations/pixelloop-verify3.yaml` times the two side by side.
 name: PixelLoop-verify3
 agent: pixelloop

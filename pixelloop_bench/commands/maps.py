@@ -27,7 +27,13 @@ def cmd_matching(args: argparse.Namespace) -> int:
 
     scenes = args.scenes or common.benchmark_scenes()
     summary = write_matching_report(
-        args.run_id, scenes, common.sensor_settings(args), args.matcher, args.depth, args.results
+        args.run_id,
+        scenes,
+        common.sensor_settings(args),
+        args.matcher,
+        args.depth,
+        args.results,
+        viewpoint_per_bin=args.viewpoint,
     )
     print(summary.to_string(index=False))
     print(f"written to {Path(args.results) / args.run_id}")
@@ -75,6 +81,13 @@ def register(sub) -> None:
     p = sub.add_parser("matching", help="matcher precision against ground truth")
     common.report_args(p, "matching-160x120-classical-noisy")
     p.add_argument("--matcher", default="classical")
+    p.add_argument(
+        "--viewpoint",
+        type=int,
+        default=0,
+        metavar="N",
+        help="also N pairs per bin of camera distance x heading difference (the matcher's range)",
+    )
     p.set_defaults(func=cmd_matching)
 
     p = sub.add_parser("costmap-mae", help="the costmap-MAE table (paper Table I)")

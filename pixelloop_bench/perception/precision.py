@@ -6,8 +6,10 @@ is the distance from there to the claimed pixel b. A match is correct within `th
 (2 px). Matches whose pixel a has no rendered depth cannot be judged: they are left out of the
 precision and counted separately.
 
-Pairs: every frame with the next `max_gap` frames ("window", what a map builder links), and a
-few "loop" pairs: frames far apart along the route that look at the same place again.
+Pairs: every frame with the next `max_gap` frames ("window", what a map builder links), a
+few "loop" pairs: frames far apart along the route that look at the same place again, and
+optionally "viewpoint" pairs binned by the distance and heading difference of their cameras
+(how far from a map pose a live robot can be and still be matched: the localizer's range).
 """
 
 from __future__ import annotations
@@ -138,6 +140,40 @@ def evaluate_pairs(
     )
 
 
+VIEW_DISTANCES = ((0.0, 0.5), (0.5, 1.0), (1.0, 1.5), (1.5, 2.5))  # metres between cameras
+VIEW_TURNS = ((0.0, 20.0), (20.0, 40.0), (40.0, 60.0))  # degrees of heading difference
+
+
+def viewpoint_pairs(
+    run: MapRun,
+    per_bin: int = 25,
+    min_gap: int = 5,
+    distances: Sequence[tuple[float, float]] = VIEW_DISTANCES,
+    turns_deg: Sequence[tuple[float, float]] = VIEW_TURNS,
+) -> dict[str, list[tuple[int, int]]]:
+    """Per bin (named "view <d0>-<d1> m <t0>-<t1> deg"): up to `per_bin` frame pairs i < j at
+    least `min_gap` frames apart whose cameras are d0 <= distance < d1 metres apart and whose
+    headings differ by t0 <= turn < t1 degrees, spread evenly over the candidates."""
+    pos = run.poses[:, :3, 3]
+    yaw = np.array([pose_yaw(p) for p in run.poses])
+    dist = np.linalg.norm(pos[:, None, :2] - pos[None, :, :2], axis=-1)
+    turn = np.degrees(np.abs((yaw[:, None] - yaw[None] + math.pi) % (2 * math.pi) - math.pi))
+    n = len(pos)
+    apart = np.triu(np.ones((n, n), bool), min_gap)
+    bins = {}
+    for d0, d1 in distances:
+        for t0, t1 in turns_deg:
+            ok = apart & (dist >= d0) & (dist < d1) & (turn >= t0) & (turn < t1)
+            i, j = np.nonzero(ok)
+            if len(i) > per_bin:
+                keep = np.linspace(0, len(i) - 1, per_bin).round().astype(int)
+                i, j = i[keep], j[keep]
+            bins[f"view {d0:g}-{d1:g} m {t0:g}-{t1:g} deg"] = [
+                (int(a), int(b)) for a, b in zip(i, j, strict=True)
+            ]
+    return bins
+
+
 def summarize(per_pair: pd.DataFrame) -> pd.DataFrame:
     """Rows per (scene, kind) and an overall row per kind (scene "all"): precision over all
     judged matches, median and mean matches per pair, share of pairs without matches, timing."""
@@ -173,9 +209,11 @@ def evaluate_scenes(
     cache_dir: str | Path | None = None,
     matcher_params: dict | None = None,
     stride: int = 1,
+    viewpoint_per_bin: int = 0,
 ) -> pd.DataFrame:
     """Per-pair results (see `evaluate_pairs`) on each scene: window pairs from every
-    `stride`-th frame to its next `max_gap` frames, and up to `loops_per_scene` loop pairs."""
+    `stride`-th frame to its next `max_gap` frames, up to `loops_per_scene` loop pairs and
+    up to `viewpoint_per_bin` pairs per viewpoint bin (see `viewpoint_pairs`)."""
     matcher = get_matcher(matcher_name, **(matcher_params or {}))
     depth_model = get_depth_model(depth_name)
     frames = []
@@ -187,6 +225,9 @@ def evaluate_scenes(
         if loops_per_scene > 0:
             loops = loop_pairs(run, loops_per_scene)
             frames.append(evaluate_pairs(matcher, run, loops, depth_model, kind="loop"))
+        if viewpoint_per_bin > 0:
+            for kind, pairs in viewpoint_pairs(run, viewpoint_per_bin).items():
+                frames.append(evaluate_pairs(matcher, run, pairs, depth_model, kind=kind))
     return pd.concat(frames, ignore_index=True)
 
 
@@ -238,7 +279,9 @@ def write_matching_report(
         f"rendered depth and true poses, reprojects within {THRESHOLD_PX:g} px of pixel b "
         "(matches without rendered depth at pixel a are not judged: `no_gt_depth`). Window "
         f"pairs: each frame with its next {kwargs.get('max_gap', 3)} frames; loop pairs: "
-        "revisits far apart along the route. `ms`: wall time of one `match` call, features "
+        "revisits far apart along the route; view pairs (with `--viewpoint`): frames at least 5 "
+        "apart binned by camera distance and heading difference; `empty_pairs` there is the "
+        "share the matcher cannot verify. `ms`: wall time of one `match` call, features "
         "of both views included.\n\n"
     )
     table = markdown_table(summary, {"precision": 4, "empty_pairs": 3})
