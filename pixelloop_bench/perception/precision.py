@@ -77,6 +77,15 @@ def window_pairs(n_frames: int, max_gap: int = 3, stride: int = 1) -> list[tuple
     ]
 
 
+def camera_separation(poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(N, N) distances between the camera centres and heading differences in radians."""
+    pos = poses[:, :3, 3]
+    yaw = np.array([pose_yaw(p) for p in poses])
+    dist = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
+    dyaw = np.abs((yaw[:, None] - yaw[None] + math.pi) % (2 * math.pi) - math.pi)
+    return dist, dyaw
+
+
 def loop_pairs(
     run: MapRun,
     max_pairs: int = 50,
@@ -87,10 +96,7 @@ def loop_pairs(
     """Revisits: frames at least `min_route_distance` apart along the route whose cameras are
     within `max_distance` metres and `max_yaw_deg` of heading; up to `max_pairs`, spread evenly
     over the candidates (deterministic)."""
-    pos = run.poses[:, :3, 3]
-    yaw = np.array([pose_yaw(p) for p in run.poses])
-    dist = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
-    dyaw = np.abs((yaw[:, None] - yaw[None] + math.pi) % (2 * math.pi) - math.pi)
+    dist, dyaw = camera_separation(run.poses)
     route = np.abs(run.arclength[:, None] - run.arclength[None])
     ok = (dist <= max_distance) & (np.degrees(dyaw) <= max_yaw_deg) & (route >= min_route_distance)
     i, j = np.nonzero(np.triu(ok, 1))
@@ -152,13 +158,11 @@ def viewpoint_pairs(
     turns_deg: Sequence[tuple[float, float]] = VIEW_TURNS,
 ) -> dict[str, list[tuple[int, int]]]:
     """Per bin (named "view <d0>-<d1> m <t0>-<t1> deg"): up to `per_bin` frame pairs i < j at
-    least `min_gap` frames apart whose cameras are d0 <= distance < d1 metres apart and whose
+    least `min_gap` frames apart whose camera centres are d0 <= distance < d1 metres apart and whose
     headings differ by t0 <= turn < t1 degrees, spread evenly over the candidates."""
-    pos = run.poses[:, :3, 3]
-    yaw = np.array([pose_yaw(p) for p in run.poses])
-    dist = np.linalg.norm(pos[:, None, :2] - pos[None, :, :2], axis=-1)
-    turn = np.degrees(np.abs((yaw[:, None] - yaw[None] + math.pi) % (2 * math.pi) - math.pi))
-    n = len(pos)
+    dist, dyaw = camera_separation(run.poses)
+    turn = np.degrees(dyaw)
+    n = len(dist)
     apart = np.triu(np.ones((n, n), bool), min_gap)
     bins = {}
     for d0, d1 in distances:
