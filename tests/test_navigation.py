@@ -182,3 +182,18 @@ def test_agent_bench_separates_the_agent_from_the_simulator():
     assert f["loop_steps_per_s"] == pytest.approx(40 / 0.8)
     assert f["render_ms"] == pytest.approx(10.0)
     assert f["control_ms"] == 0.0
+
+
+def test_driving_back_reaches_a_goal_behind_sooner(smoke, cache_dir):
+    """tiny_ring-g0-s0 starts facing away from a goal 16 frames back along the route. Without
+    loops, the agent that drives back along the route by visual odometry of the map run
+    reaches it in fewer steps than the agent that drives to the cheapest floor in view."""
+    episode = next(e for e in smoke.episodes if e.id == "tiny_ring-g0-s0")
+    assert episode.goal_frame < episode.start_frame
+    spec = load_agent_spec(ROOT / "baselines" / "pixelloop.yaml")
+    plain = _run(smoke, cache_dir, episode.id, "none", params={**spec.params, "reverse": False})
+    back = _run(smoke, cache_dir, episode.id, "none", params={**spec.params, "reverse": True})
+    assert plain["error"] is None and back["error"] is None
+    assert plain["agent_stats"]["reversals"] == 0 and back["agent_stats"]["reversals"] == 1
+    assert back["success"]
+    assert back["steps"] < plain["steps"]

@@ -76,11 +76,8 @@ class WaypointController:
         """The action for this step and what led to it (for pictures and debugging). A
         robot-frame `target` (x forward, y left), if given, is driven to instead of the
         lowest cost (retracing the robot's path)."""
-        bev = birds_eye(depth, intr, self.camera_height)
-        self.memory.move(odometry)
-        self.memory.add(bev.floor, costmap.reshape(-1)[bev.floor_pixels], bev.obstacles)
-        obstacles = self.memory.obstacles()
-        debug = {"bev": bev, "obstacles": obstacles}
+        debug = self.observe(costmap, depth, intr, odometry)
+        obstacles = debug["obstacles"]
         if target is not None:
             wps = self._line_to(np.asarray(target, np.float64))
             mode = "retrace"
@@ -101,6 +98,21 @@ class WaypointController:
             forward = self.limits.max_forward * max(0.0, math.cos(err)) ** 2
         action = np.array([forward, turn], np.float32)
         return action, {"mode": mode, "waypoints": wps, "adjusted": adjusted, **debug}
+
+    def observe(
+        self, costmap: np.ndarray, depth: np.ndarray, intr: Intrinsics, odometry: np.ndarray
+    ) -> dict:
+        """Carry the floor memory by the last step's odometry and add this view to it; the
+        bird's-eye view and the remembered obstacles."""
+        bev = birds_eye(depth, intr, self.camera_height)
+        self.memory.move(odometry)
+        self.memory.add(bev.floor, costmap.reshape(-1)[bev.floor_pixels], bev.obstacles)
+        return {"bev": bev, "obstacles": self.memory.obstacles()}
+
+    def spin(self, turn: float) -> np.ndarray:
+        """(0, turn) within the limits, remembered as the last turn (for the smoothing)."""
+        self._turn = float(np.clip(turn, -self.limits.max_turn, self.limits.max_turn))
+        return np.array([0.0, self._turn], np.float32)
 
     def _line_to(self, target: np.ndarray) -> np.ndarray:
         """Waypoints on the straight line to a robot-frame point (at most `horizon` away)."""

@@ -41,3 +41,18 @@ class CostmapDriver:
             debug["mode"] = "recovery"
         self._last_forward = float(action[0])
         return action, debug
+
+    def turn(
+        self,
+        costmap: np.ndarray,
+        depth: np.ndarray,
+        intr: Intrinsics,
+        odometry: np.ndarray,
+        turn: float,
+    ) -> tuple[np.ndarray, dict]:
+        """Turn in place (looking around), keeping the floor memory and the stuck rule's
+        record up to date."""
+        self.recovery.observe(odometry, self._last_forward)
+        debug = self.controller.observe(costmap, depth, intr, odometry)
+        self._last_forward = 0.0
+        return self.controller.spin(turn), {"mode": "look", **debug}

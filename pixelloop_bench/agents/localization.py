@@ -144,12 +144,14 @@ class VisualLocalizer:
             self._turn += k - 1
         return picked
 
-    def candidate_frames(self) -> tuple[np.ndarray, int]:
+    def candidate_frames(self, search_globally: bool = False) -> tuple[np.ndarray, int]:
         """Frames to choose from this step and how many of them to verify."""
         n = len(self.navmap.run)
         lost = self.failures >= self.cfg.lost_after
-        if self.reference is None or (
-            lost and (self.failures - self.cfg.lost_after) % self.cfg.global_every == 0
+        if (
+            search_globally
+            or self.reference is None
+            or (lost and (self.failures - self.cfg.lost_after) % self.cfg.global_every == 0)
         ):
             return np.arange(n), self.cfg.retrieve
         r = self.reference
@@ -159,9 +161,11 @@ class VisualLocalizer:
                 frames.update(range(max(0, p - 1), min(n, p + 2)))
         return np.array(sorted(frames)), self.cfg.verify
 
-    def localize(self, view: View, features) -> list[Candidate]:
-        """Verified candidates for the live view (empty when lost)."""
-        frames, k = self.candidate_frames()
+    def localize(self, view: View, features, search_globally: bool = False) -> list[Candidate]:
+        """Verified candidates for the live view (empty when lost); `search_globally`
+        retrieves over the whole map run whatever the state (a robot turning on the spot
+        soon looks past the window)."""
+        frames, k = self.candidate_frames(search_globally)
         global_search = len(frames) == len(self.navmap.run)
         relocalizing = not global_search and self.failures > 0 and self.cfg.relocalize > 0
         if global_search or relocalizing:
@@ -191,7 +195,7 @@ class OracleLocalizer(VisualLocalizer):
         states = navmap.run.states
         self._xy, self._yaw = states[:, :2], states[:, 2]
 
-    def localize(self, view: View, features) -> list[Candidate]:
+    def localize(self, view: View, features, search_globally: bool = False) -> list[Candidate]:
         x, y, yaw = self.pose()
         dyaw = np.abs((self._yaw - yaw + math.pi) % (2 * math.pi) - math.pi)
         cost = np.linalg.norm(self._xy - [x, y], axis=1) + 0.5 * dyaw

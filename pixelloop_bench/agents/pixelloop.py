@@ -9,6 +9,10 @@ When the search in place finds no map frame for a full turn, the agent retraces 
 where it was last localized (`agents/backtrack.py`; `retrace: false` turns this off, a
 mapping sets the `Backtracker`'s fields).
 
+With `look_around`, at its first localization an agent that finds the costs rising away from
+it (facing away from the goal) turns a full circle and sets off from the best-scoring heading
+(`agents/look_around.py`).
+
 Perception runs every `perceive_every` steps; in between the controller's floor memory,
 carried by wheel odometry, keeps the costs it last saw. The reference is the verified
 candidate with the lowest median of its lowest 15 % matched costs (the authors' rule).
@@ -29,6 +33,8 @@ from pixelloop_bench.agents.localization import (
     OracleLocalizer,
     VisualLocalizer,
 )
+from pixelloop_bench.agents.look_around import LookAround, cost_rise
+from pixelloop_bench.agents.route_reversal import MapOdometry, RouteReversal
 from pixelloop_bench.perception.stages import two_stage
 from pixelloop_bench.perception.types import View
 from pixelloop_bench.protocol.schema import Episode
@@ -70,6 +76,8 @@ class PixelLoopAgent:
         localizer: dict | None = None,
         controller: dict | None = None,
         retrace: bool | dict = True,
+        look_around: bool | dict = False,
+        reverse: bool | dict = False,
     ) -> None:
         if perceive_every < 1:
             raise ValueError(f"perceive_every must be >= 1, got {perceive_every}")
@@ -83,6 +91,14 @@ class PixelLoopAgent:
             self.backtrack = Backtracker(**retrace)
         else:
             self.backtrack = Backtracker() if retrace else None
+        if isinstance(look_around, dict):
+            self.look = LookAround(**look_around)
+        else:
+            self.look = LookAround() if look_around else None
+        if isinstance(reverse, dict):
+            self.reversal = RouteReversal(**reverse)
+        else:
+            self.reversal = RouteReversal() if reverse else None
         self.debug: dict = {}
         self.timings: dict[str, float] = {}
 
@@ -126,6 +142,13 @@ class PixelLoopAgent:
         self.driver.reset(context.sensor.camera_height)
         if self.backtrack is not None:
             self.backtrack.reset()
+        if self.look is not None:
+            self.look.reset()
+        if self.reversal is not None:
+            self.reversal.reset()
+            self._odometry = MapOdometry(navmap)
+        self._start = None  # (reference, view, score, pose) at the first localization
+        self._first = True  # no localization yet this episode
         self._step = 0
         self.timings = dict.fromkeys(STAGES, 0.0)
         self.counts = {
@@ -134,11 +157,16 @@ class PixelLoopAgent:
             "lost": 0,
             "global_searches": 0,
             "retraces": 0,
+            "looked_around": 0,
+            "reversals": 0,
+            "anchors": 0,
         }
 
-    def choose_reference(self, candidates: list[Candidate]) -> tuple[Candidate, np.ndarray] | None:
+    def choose_reference(
+        self, candidates: list[Candidate]
+    ) -> tuple[Candidate, np.ndarray, float] | None:
         """The candidate whose matched map pixels have the lowest low-cost median, with the
-        map costs at its matches."""
+        map costs at its matches and that median."""
         best, best_score, best_vals = None, float("inf"), None
         for c in candidates:
             cm = self.plan.costmap(c.frame)
@@ -147,7 +175,7 @@ class PixelLoopAgent:
             score = reference_score(vals, self.reference_share)
             if score < best_score:
                 best, best_score, best_vals = c, score, vals
-        return None if best is None else (best, best_vals)
+        return None if best is None else (best, best_vals, best_score)
 
     def perceive(self, rgb: np.ndarray, depth: np.ndarray) -> np.ndarray:
         """The live costmap (inf where unknown)."""
@@ -157,9 +185,12 @@ class PixelLoopAgent:
         if self._ground_truth:  # the gt backend (an upper bound, named in every table)
             pose, gt_depth = self.ctx.privileged.camera_pose(), self.ctx.privileged.rendered_depth()
         view = View(rgb, depth, intr, "live", pose, gt_depth)
+        self._view = view
         features = self.matcher.features(view)
         t1 = time.perf_counter()
-        candidates = self.localizer.localize(view, features)
+        looking = self.look is not None and self.look.active
+        looking |= self.reversal is not None and self.reversal.look_back() == 0.0
+        candidates = self.localizer.localize(view, features, search_globally=looking)
         chosen = self.choose_reference(candidates)
         t2 = time.perf_counter()
         self.timings["features"] += t1 - t0
@@ -167,9 +198,9 @@ class PixelLoopAgent:
         self.counts["perceived"] += 1
         if chosen is None:
             self.counts["lost"] += 1
-            self.debug.update(reference=None, candidates=[])
+            self.debug.update(reference=None, candidates=[], score=float("inf"))
             return np.full(depth.shape, np.inf, np.float32)
-        ref, vals = chosen
+        ref, vals, score = chosen
         verified = len(ref.matches)  # the sparse, verified matches (before densification)
         if self.densify_reference and self._dense_matcher is not self.matcher:
             mf = self.localizer.map_features(ref.frame)
@@ -185,14 +216,73 @@ class PixelLoopAgent:
         self.localizer.reference = ref.frame
         self.counts["localized"] += 1
         costmap = query_costmap(depth, intr, ref.matches.pixels_a, vals)
+        self._matched = (ref.matches.pixels_a, vals)
         self.timings["costmap"] += time.perf_counter() - t3
         self.debug.update(
             reference=ref.frame,
             candidates=[c.frame for c in candidates],
             matches=len(ref.matches),
             verified_matches=verified,
+            score=score,
         )
         return costmap
+
+    def drive_back(self) -> bool:
+        """After looking around: start driving back along the route if the map frames behind
+        the first reference are cheaper than every view found (see `agents/route_reversal`)."""
+        reference, view, score, pose = self._start
+        if view.intrinsics != self.navmap.run.intrinsics:
+            return False  # PnP between live and map frames assumes one camera
+        lo = max(0, reference - self.reversal.max_frames)
+        costs = np.full(reference, np.inf)
+        for f in range(lo, reference):
+            costs[f] = reference_score(self.plan.costmap(f).ravel(), self.reference_share)
+        best = score if self.look is None else min(score, self.look.best_score)
+        frames = self.reversal.frames_back(reference, costs, best)
+        if not frames:
+            return False
+        poses = self._odometry.camera_poses(view, reference, frames)
+        self.reversal.start(poses, frames[: len(poses)], at=pose)
+        self.counts["reversals"] = self.reversal.reversals
+        return self.reversal.active
+
+    def anchor(self) -> None:
+        """Facing back while driving back: re-measure the rest of the path from the frame
+        just localized, if it is one of the path's next frames."""
+        left = self.reversal.frames_left()
+        g = self.debug["reference"]
+        if g is None or not left or not left[-1] < g <= left[0] + 2:
+            self.reversal.perceived()
+            return
+        frames = list(range(g - 1, left[-1] - 1, -1))
+        poses = self._odometry.camera_poses(self._view, g, frames)
+        if len(poses):
+            self.reversal.anchor(poses, frames[: len(poses)])
+            self.counts["anchors"] = self.reversal.anchors
+        else:
+            self.reversal.perceived()
+
+    def first_localization(self, depth: np.ndarray) -> None:
+        """Facing away from the goal? Look around (`look_around`), or drive back along the
+        route at once (`reverse` alone), or both: drive back if looking around finds no
+        view cheaper than the frames behind."""
+        self._first = False
+        if self.look is None and self.reversal is None:
+            return
+        rise = cost_rise(depth, self.ctx.intrinsics, *self._matched)
+        if self.reversal is not None:
+            start = (self.debug["reference"], self._view, self.debug["score"])
+            self._start = (*start, self.reversal.pose)
+        if self.look is not None:
+            self.look.decide(rise)
+            if not self.look.active:
+                self._start = None
+        elif self._start is not None:
+            if rise is not None and rise <= self.reversal.rise:
+                self._start = None
+            else:
+                self.drive_back()
+                self._start = None
 
     def act(self, observation: dict) -> np.ndarray:
         depth = np.asarray(observation["depth"], np.float32)
@@ -201,15 +291,44 @@ class PixelLoopAgent:
         odometry = observation["odometry"]
         if self.backtrack is not None:
             self.backtrack.move(odometry)
+        if self.look is not None:
+            self.look.move(odometry)
+        if self.reversal is not None:
+            self.reversal.move(odometry)
         if perceive:
             costmap = self.perceive(observation["rgb"], depth)
-            if self.backtrack is not None and self.debug["reference"] is not None:
-                self.backtrack.localized(self.debug["verified_matches"])
+            if self.debug["reference"] is not None:
+                if self.backtrack is not None:
+                    self.backtrack.localized(self.debug["verified_matches"])
+                if self._first:
+                    self.first_localization(depth)
+                if self.look is not None:
+                    self.look.observe(self.debug["score"])
+                    self.counts["looked_around"] = self.look.looked
         else:
             costmap = np.full(depth.shape, np.inf, np.float32)
         t0 = time.perf_counter()
-        target = None if self.backtrack is None else self.backtrack.target()
-        action, debug = self.driver.act(costmap, depth, self.ctx.intrinsics, odometry, target)
+        intr = self.ctx.intrinsics
+        if self._start is not None and self.look is not None and self.look.circled:
+            if self.drive_back():
+                self.look.cancel()
+            self._start = None
+        look = None if self.look is None else self.look.action()
+        back = None if self.reversal is None else self.reversal.look_back()
+        if back == 0.0 and perceive:
+            self.anchor()
+            back = self.reversal.look_back()
+        if look is not None:
+            action, debug = self.driver.turn(costmap, depth, intr, odometry, float(look[1]))
+        elif back is not None:
+            action, debug = self.driver.turn(costmap, depth, intr, odometry, back)
+        else:
+            target = None if self.reversal is None else self.reversal.target()
+            if target is None and self.backtrack is not None:
+                target = self.backtrack.target()
+            action, debug = self.driver.act(costmap, depth, intr, odometry, target)
+            if debug["mode"] == "recovery" and self.reversal is not None:
+                self.reversal.stop()  # blocked: the odometry path has drifted into a wall
         if self.backtrack is not None:
             self.backtrack.searched(debug["mode"])
             self.counts["retraces"] = self.backtrack.retraces

@@ -1,0 +1,267 @@
+"""Driving back along the mapped route, when the goal lies behind and no view leads there.
+
+The map run saw each place from the heading it drove through it. A robot that starts facing
+away from the goal and finds, looking around, no view cheaper than the one ahead (no other
+pass of the route in sight, or no loop that makes it cheaper) cannot localize while it drives
+back the way the map came: nothing behind it was ever seen from that side. It drives back
+blind instead. The map frames' camera positions come from visual odometry of the map run (a
+planar rigid fit of the matched keypoints' 3D points of consecutive map frames, RGB and
+sensor depth only) and the same fit between the live view and the reference; placed in the
+robot's odometry frame, they are driven to in turn, back to the cheapest map frame within
+`max_frames` behind the
+reference.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pixelloop_bench.loops.covisibility_check import CovisibilityChecker, FrameFeatures
+from pixelloop_bench.loops.features import SiftKeypoints, to_gray
+from pixelloop_bench.loops.odometry import chained_pose
+from pixelloop_bench.perception.types import View
+
+
+def integrate(pose: np.ndarray, odometry: np.ndarray) -> np.ndarray:
+    """(x, y, yaw) after a step of wheel odometry (forward, left, turn in the robot frame
+    before the step)."""
+    fwd, left, turn = (float(v) for v in odometry)
+    x, y, yaw = pose
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([x + c * fwd - s * left, y + s * fwd + c * left, yaw + turn])
+
+
+def to_robot(point: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """An odometry-frame point in the robot frame at `pose` (x forward, y left)."""
+    dx, dy = point[0] - pose[0], point[1] - pose[1]
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    return np.array([c * dx + s * dy, -s * dx + c * dy])
+
+
+def planar_fit(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """4x4 camera transform (rotation about the camera's vertical axis, translation in the
+    floor plane) taking camera-frame points `a` closest to `b`, by least squares."""
+    pa, pb = a[:, [0, 2]], b[:, [0, 2]]  # right and forward: the floor plane
+    ca, cb = pa.mean(0), pb.mean(0)
+    h = (pa - ca).T @ (pb - cb)
+    theta = math.atan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1])
+    c, s = math.cos(theta), math.sin(theta)
+    rot = np.array([[c, -s], [s, c]])
+    t = np.eye(4)
+    t[np.ix_([0, 2], [0, 2])] = rot
+    t[[0, 2], 3] = cb - rot @ ca
+    return t
+
+
+def planar_ransac(
+    a: np.ndarray,
+    b: np.ndarray,
+    tolerance: float = 0.08,
+    iterations: int = 300,
+    min_inliers: int = 6,
+) -> np.ndarray | None:
+    """`planar_fit` on the matched 3D points that agree within `tolerance` metres (growing
+    with depth beyond 2 m, as sensor noise does) with the best of `iterations` two-point
+    fits; None with fewer than `min_inliers` agreeing."""
+    if len(a) < max(2, min_inliers):
+        return None
+    rng = np.random.default_rng(0)
+    tol = tolerance * np.maximum(1.0, b[:, 2] / 2.0)
+    best, best_n = None, 0
+    for _ in range(iterations):
+        t = planar_fit(*(p[rng.choice(len(a), 2, replace=False)] for p in (a, b)))
+        inliers = np.linalg.norm((a @ t[:3, :3].T + t[:3, 3] - b)[:, [0, 2]], axis=1) < tol
+        if inliers.sum() > best_n:
+            best, best_n = inliers, int(inliers.sum())
+    if best_n < min_inliers:
+        return None
+    for _ in range(3):  # refit on the inliers of the fit (least squares, not the draw)
+        t = planar_fit(a[best], b[best])
+        inliers = np.linalg.norm((a @ t[:3, :3].T + t[:3, 3] - b)[:, [0, 2]], axis=1) < tol
+        if inliers.sum() < min_inliers:
+            break
+        best = inliers
+    return planar_fit(a[best], b[best])
+
+
+class MapOdometry:
+    """Relative camera poses of the map run's frames and of a live view to a map frame."""
+
+    def __init__(self, navmap, max_keypoints: int = 800) -> None:
+        self.navmap = navmap
+        shared = navmap.shared.setdefault("map-odometry", {})
+        self._frames: dict[int, FrameFeatures] = shared.setdefault("frames", {})
+        self._steps: dict[int, np.ndarray | None] = shared.setdefault("steps", {})
+        self.checker = CovisibilityChecker(navmap.run.intrinsics)
+        self._keypoints = SiftKeypoints(max_keypoints)
+
+    def features(self, view: View) -> FrameFeatures:
+        return self.checker.frame(*self._keypoints(to_gray(view.rgb)), view.depth)
+
+    def frame(self, i: int) -> FrameFeatures:
+        if i not in self._frames:
+            self._frames[i] = self.features(self.navmap.view(i))
+        return self._frames[i]
+
+    def points(self, f: FrameFeatures, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Camera-frame 3D points of keypoints and whether their depth is valid."""
+        intr = self.checker.intr
+        ui = np.clip(np.rint(uv[:, 0]).astype(np.intp), 0, intr.width - 1)
+        vi = np.clip(np.rint(uv[:, 1]).astype(np.intp), 0, intr.height - 1)
+        z = f.depth[vi, ui].astype(np.float64)
+        x = (uv[:, 0] - intr.cx) / intr.fx * z
+        y = (uv[:, 1] - intr.cy) / intr.fy * z
+        return np.stack([x, y, z], axis=1), f.valid[vi, ui]
+
+    def pose(self, a: FrameFeatures, b: FrameFeatures) -> np.ndarray | None:
+        """Transform from a's camera to b's: a planar rigid fit of the matched keypoints' 3D
+        points (both frames have depth; the robot moves on the floor), else PnP."""
+        pairs = self.checker.matches(a, b)
+        pa, oka = self.points(a, a.keypoints[pairs[:, 0]])
+        pb, okb = self.points(b, b.keypoints[pairs[:, 1]])
+        ok = oka & okb
+        t = planar_ransac(pa[ok], pb[ok])
+        return t if t is not None else self.checker.best_pose(a, b)[0]
+
+    def step(self, k: int) -> np.ndarray | None:
+        """Transform from map frame k's camera to frame k + 1's (None where no fit is found)."""
+        if k not in self._steps:
+            self._steps[k] = self.pose(self.frame(k), self.frame(k + 1))
+        return self._steps[k]
+
+    def camera_poses(self, live: View, reference: int, frames: list[int]) -> np.ndarray:
+        """Robot-frame poses (x forward, y left, heading) of the cameras of `frames` (each
+        below `reference`, in descending order) seen from the live camera; stops at the
+        first frame the odometry chain does not reach. The live-to-reference pose falls
+        back to the identity (the live view was matched to the reference) when no fit is
+        found."""
+        t_live_ref = self.pose(self.features(live), self.frame(reference))
+        ref_to_live = np.eye(4) if t_live_ref is None else np.linalg.inv(t_live_ref)
+        lo = min(frames, default=reference)
+        steps = [None] * lo + [self.step(k) for k in range(lo, reference)]
+        out = []
+        for f in frames:
+            t_f_ref = chained_pose(steps, f, reference)
+            if t_f_ref is None:
+                break
+            t = ref_to_live @ t_f_ref
+            forward = t[:3, 2]  # the camera's optical axis in the live camera frame
+            # camera (right, down, forward) -> robot (forward, left)
+            out.append([t[2, 3], -t[0, 3], math.atan2(-forward[0], forward[2])])
+        return np.asarray(out, np.float64).reshape(-1, 3)
+
+
+@dataclass
+class RouteReversal:
+    """The path back and its following by wheel odometry. Every `anchor_every` metres the
+    robot turns to face the way the map camera looked at the next path frame, and a
+    localization there re-measures the rest of the path from that frame (`anchor`): dead
+    reckoning over the map run's odometry drifts by about a tenth of the distance."""
+
+    rise: float = 0.3  # without a look-around: drive back when the first view's costs rise
+    # with range by more than this per metre (facing away from the goal; see look_around)
+    max_frames: int = 40  # frames behind the reference considered (about 12 m)
+    margin: float = 0.5  # metres of cost the frames behind must save to drive back
+    reach: float = 0.2  # a path point within this distance is reached
+    anchor_every: float = 0.0  # metres between looks back to re-anchor (0: never)
+    anchor_perceptions: int = 3  # tries to localize once facing back
+    tolerance: float = 0.15  # rad: facing back is done within this of the heading
+    _pose: np.ndarray = field(default_factory=lambda: np.zeros(3), init=False)
+    _path: list = field(default_factory=list, init=False)  # (x, y, yaw, frame), next last
+    _driven: float = field(default=0.0, init=False)  # metres since the last anchor
+    _tries: int = field(default=-1, init=False)  # perceptions left facing back (-1: not)
+    reversals: int = field(default=0, init=False)
+    anchors: int = field(default=0, init=False)
+
+    def reset(self) -> None:
+        self._pose = np.zeros(3)
+        self._path = []
+        self._driven, self._tries = 0.0, -1
+        self.reversals = self.anchors = 0
+
+    @property
+    def active(self) -> bool:
+        return bool(self._path)
+
+    @property
+    def pose(self) -> np.ndarray:
+        return self._pose.copy()
+
+    def move(self, odometry: np.ndarray) -> None:
+        self._pose = integrate(self._pose, odometry)
+        if self.active:
+            self._driven += float(np.hypot(odometry[0], odometry[1]))
+
+    def frames_back(self, reference: int, frame_costs: np.ndarray, score: float) -> list[int]:
+        """Map frames from the one behind the reference down to the cheapest within
+        `max_frames` (descending), or [] when none is `margin` cheaper than `score` (the
+        reference score of the best view found)."""
+        lo = max(0, reference - self.max_frames)
+        behind = frame_costs[lo:reference]
+        if not len(behind) or not np.isfinite(behind).any():
+            return []
+        cheapest = lo + int(np.argmin(behind))
+        if frame_costs[cheapest] > score - self.margin:
+            return []
+        return list(range(reference - 1, cheapest - 1, -1))
+
+    def start(self, poses: np.ndarray, frames: list[int], at: np.ndarray | None = None) -> None:
+        """Drive through robot-frame `poses` (x, y, heading of the map camera) of `frames`,
+        in order, given where the robot was when they were measured (its odometry pose
+        `at`; now if None)."""
+        at = self._pose if at is None else at
+        c, s = math.cos(at[2]), math.sin(at[2])
+        path = [
+            (at[0] + c * x - s * y, at[1] + s * x + c * y, at[2] + yaw, f)
+            for (x, y, yaw), f in zip(poses, frames, strict=False)
+        ]
+        self._path = path[::-1]
+        self._driven, self._tries = 0.0, -1
+        if self._path:
+            self.reversals += 1
+
+    def frames_left(self) -> list[int]:
+        """The path's frames still to drive through, next first."""
+        return [p[3] for p in reversed(self._path)]
+
+    def target(self) -> np.ndarray | None:
+        """The next path point in the robot frame, or None once the path is done."""
+        while self._path:
+            rel = to_robot(np.array(self._path[-1][:2]), self._pose)
+            if np.hypot(*rel) > self.reach:
+                return rel
+            self._path.pop()
+        return None
+
+    def look_back(self) -> float | None:
+        """While re-anchoring: the turn (radians, robot frame) that faces the way the map
+        camera looked at the next path frame; 0 once facing it; None when driving on."""
+        if self._tries < 0 and self.anchor_every > 0 and self._driven >= self.anchor_every:
+            if len(self._path) > 2:
+                self._tries = self.anchor_perceptions
+            self._driven = 0.0
+        if self._tries < 0 or not self._path:
+            return None
+        err = (self._path[-1][2] - self._pose[2] + math.pi) % (2 * math.pi) - math.pi
+        return 0.0 if abs(err) <= self.tolerance else err
+
+    def perceived(self) -> None:
+        """One perception while facing back did not anchor the path."""
+        if self._tries > 0:
+            self._tries -= 1
+        if self._tries == 0:
+            self._tries = -1
+
+    def anchor(self, poses: np.ndarray, frames: list[int]) -> None:
+        """The rest of the path re-measured from a localization (as `start`, from here)."""
+        reversals = self.reversals
+        self.start(poses, frames)
+        self.reversals = reversals
+        self.anchors += 1
+
+    def stop(self) -> None:
+        self._path = []
+        self._tries = -1

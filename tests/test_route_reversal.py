@@ -1,0 +1,122 @@
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pixelloop_bench.agents.route_reversal import (
+    MapOdometry,
+    RouteReversal,
+    planar_fit,
+    planar_ransac,
+)
+from pixelloop_bench.sim.camera import SensorSettings
+
+
+def planar_transform(theta: float, right: float, forward: float) -> np.ndarray:
+    """A camera transform: rotation about the vertical (y) axis, translation in x and z."""
+    c, s = math.cos(theta), math.sin(theta)
+    t = np.eye(4)
+    t[0, 0], t[0, 2], t[2, 0], t[2, 2] = c, -s, s, c
+    t[0, 3], t[2, 3] = right, forward
+    return t
+
+
+def test_planar_fit_and_ransac_recover_a_floor_motion():
+    rng = np.random.default_rng(1)
+    a = np.column_stack([rng.uniform(-2, 2, 60), rng.uniform(-1, 1, 60), rng.uniform(1, 5, 60)])
+    truth = planar_transform(0.2, 0.1, -0.35)
+    b = a @ truth[:3, :3].T + truth[:3, 3]
+    assert planar_fit(a, b) == pytest.approx(truth, abs=1e-9)
+    noisy = b + rng.normal(0, 0.01, b.shape)
+    noisy[:30] = rng.uniform(-3, 3, (30, 3))  # half the matches wrong
+    fit = planar_ransac(a, noisy)
+    assert fit is not None
+    assert np.abs(fit[[0, 2], 3] - truth[[0, 2], 3]).max() < 0.03
+    assert abs(math.atan2(fit[2, 0], fit[0, 0]) - 0.2) < math.radians(1)
+    assert planar_ransac(a[:5], b[:5]) is None  # too few to trust
+
+
+def test_frames_back_go_down_to_the_cheapest_frame_if_it_saves_enough():
+    reversal = RouteReversal(max_frames=10, margin=0.5)
+    costs = np.array([9.0, 8.0, 3.0, 4.0, 5.0, 6.0, 7.0, 7.5, 8.0, 9.0, 9.5, 10.0])
+    assert reversal.frames_back(11, costs, score=9.0) == list(range(10, 1, -1))
+    assert reversal.frames_back(11, costs, score=3.2) == []  # the view found is as good
+    assert reversal.frames_back(5, costs, score=9.0) == [4, 3, 2]
+    assert reversal.frames_back(0, costs, score=9.0) == []
+
+
+def test_reversal_drives_through_the_points_by_odometry():
+    reversal = RouteReversal(reach=0.1)
+    reversal.reset()
+    reversal.move(np.array([0.0, 0.0, math.pi / 2]))  # the robot turned left before the plan
+    at = reversal.pose
+    poses = np.array([[-1.0, 0.0, 0.0], [-2.0, 0.0, 0.0]])  # behind it, then further
+    reversal.start(poses, [9, 8], at=at)
+    assert reversal.active and reversal.reversals == 1
+    assert reversal.target() == pytest.approx([-1.0, 0.0])
+    reversal.move(np.array([0.0, 0.0, math.pi]))  # turn around: the point is now ahead
+    assert reversal.target() == pytest.approx([1.0, 0.0], abs=1e-9)
+    reversal.move(np.array([1.0, 0.0, 0.0]))
+    assert reversal.target() == pytest.approx([1.0, 0.0], abs=1e-9)  # the next point
+    reversal.move(np.array([0.95, 0.0, 0.0]))
+    assert reversal.target() is None and not reversal.active
+
+
+def test_map_odometry_follows_the_tiny_map_run(tiny_scene, cache_dir):
+    """Camera positions of the frames behind a reference, from RGB and sensor depth only,
+    against the ground-truth poses of the map run."""
+    from pixelloop_bench.agents.navmap import NavMap
+    from pixelloop_bench.mapping.maprun import load_map_run
+
+    run = load_map_run(tiny_scene, SensorSettings(160, 120), cache_dir=cache_dir)
+    odometry = MapOdometry(NavMap(run, "none", "classical", "noisy", cache_dir))
+    reference = 12
+    frames = list(range(reference - 1, reference - 9, -1))
+    poses = odometry.camera_poses(odometry.navmap.view(reference), reference, frames)
+    points = poses[:, :2]
+    x0, y0, yaw0 = run.states[reference]
+    c, s = math.cos(yaw0), math.sin(yaw0)
+    errors = []
+    for f, p in zip(frames, points, strict=False):
+        dx, dy = run.states[f][0] - x0, run.states[f][1] - y0
+        errors.append(np.hypot(*(p - [c * dx + s * dy, -s * dx + c * dy])))
+    travelled = np.linalg.norm(
+        np.diff(run.states[reference - 8 : reference + 1, :2], axis=0), axis=1
+    )
+    headings = [
+        (run.states[f][2] - yaw0 - p[2] + math.pi) % (2 * math.pi) - math.pi
+        for f, p in zip(frames, poses, strict=False)
+    ]
+    assert max(np.abs(headings)) < math.radians(5)
+    assert len(points) == len(frames)
+    assert travelled.sum() > 1.0  # the frames do span a drive
+    assert max(errors) < 0.05 + 0.05 * travelled.sum()
+
+
+def test_reversal_looks_back_to_anchor_and_re_measures_the_path():
+    reversal = RouteReversal(reach=0.1, anchor_every=1.0, anchor_perceptions=2)
+    reversal.reset()
+    # six frames straight behind, the map camera looking the other way (heading 0)
+    poses = np.array([[-0.5 * k, 0.0, 0.0] for k in range(1, 7)])
+    reversal.start(poses, [9, 8, 7, 6, 5, 4])
+    assert reversal.look_back() is None  # nothing driven yet
+    reversal.move(np.array([0.0, 0.0, math.pi]))  # turned round to drive back
+    for _ in range(11):
+        reversal.move(np.array([0.1, 0.0, 0.0]))
+        reversal.target()  # as the agent asks every step: reached points are dropped
+    assert reversal.frames_left() == [7, 6, 5, 4]
+    turn = reversal.look_back()  # 1.1 m driven: face the way the map camera looked
+    assert turn == pytest.approx(math.pi) or turn == pytest.approx(-math.pi)
+    reversal.move(np.array([0.0, 0.0, math.pi]))
+    assert reversal.look_back() == 0.0  # facing it: perceive
+    reversal.perceived()
+    assert reversal.look_back() == 0.0  # one try left
+    # localized: the rest of the path re-measured from here, 0.3 m further than thought
+    reversal.anchor(np.array([[-0.7 - 0.5 * k, 0.0, 0.0] for k in range(4)]), [7, 6, 5, 4])
+    assert reversal.anchors == 1 and reversal.reversals == 1
+    assert reversal.look_back() is None  # driving on
+    assert reversal.target() == pytest.approx([-0.7, 0.0], abs=1e-9)
+    reversal.perceived()  # a perception while driving changes nothing
+    assert reversal.frames_left() == [7, 6, 5, 4]
