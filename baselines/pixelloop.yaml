@@ -13,6 +13,11 @@ params:
   # after a full turn of in-place search without a match, retrace the odometry path to where
   # the agent was last localized (val_0, detected loops: 9 of 12 episodes instead of 7)
   retrace: true
+  # when the first view's costs rise with range (facing away from the goal) and the map
+  # frames behind are cheaper, drive back along the map run by its visual odometry (tuning
+  # protocol, detected loops: 30 of 48 episodes against 26, 7 gained and 3 lost; episodes
+  # whose goal lies back along the route: 15 of 27 against 10)
+  reverse: true
   reference_share: 0.15
   densify_reference: true
   # the live image's matcher (candidates verified sparse, the reference densified)
@@ -25,6 +30,6 @@ params:
     retrieve: 8
     min_matches: 8
     # after a failed perception, rank the widened window by the global descriptor and verify
-    # its best 8 frames instead of 2 in turn (tuning protocol, detected loops: 16 of 31
-    # episodes against 12 of 31, 4 gained and none lost)
+    # its best 8 frames instead of 2 in turn (tuning protocol, detected loops: 26 of 48
+    # episodes against 20 of 48, 6 gained and none lost)
     relocalize: 8

@@ -9,9 +9,11 @@ When the search in place finds no map frame for a full turn, the agent retraces 
 where it was last localized (`agents/backtrack.py`; `retrace: false` turns this off, a
 mapping sets the `Backtracker`'s fields).
 
-With `look_around`, at its first localization an agent that finds the costs rising away from
-it (facing away from the goal) turns a full circle and sets off from the best-scoring heading
-(`agents/look_around.py`).
+With `reverse`, an agent whose first view's costs rise with range (facing away from the goal)
+drives back along the map run, by the map run's visual odometry, when the map frames behind
+are cheaper (`agents/route_reversal.py`). With `look_around` it first turns a full circle and
+sets off from the best-scoring heading (`agents/look_around.py`), driving back only if no
+view it found is cheaper than the frames behind.
 
 Perception runs every `perceive_every` steps; in between the controller's floor memory,
 carried by wheel odometry, keeps the costs it last saw. The reference is the verified
