@@ -113,15 +113,18 @@ def _start_cost(smoke, cache_dir, episode, loops: str) -> float:
 def test_loops_shorten_a_shortcut_episode(smoke, cache_dir):
     """tiny_corridor-g1-s0: the route between start and goal frames is ~8x the geodesic.
     Without loops the map leads the long way round; with the oracle's loops the map knows the
-    shortcut and the agent reaches the goal."""
+    shortcut and the agent reaches the goal. Route reversal is off in both runs: the route
+    starts near this goal, and driving back to its first frames would reach it without loops
+    too (the loops are what this compares)."""
     episode = next(e for e in smoke.episodes if e.id == "tiny_corridor-g1-s0")
     assert episode.detour_ratio > 4
     with_cost = _start_cost(smoke, cache_dir, episode, "gt-covisibility")
     without_cost = _start_cost(smoke, cache_dir, episode, "none")
     assert with_cost < 0.5 * without_cost
     assert with_cost < 3 * episode.d0
-    with_loops = _run(smoke, cache_dir, episode.id, "gt-covisibility")
-    without = _run(smoke, cache_dir, episode.id, "none")
+    params = {**load_agent_spec(ROOT / "baselines" / "pixelloop.yaml").params, "reverse": False}
+    with_loops = _run(smoke, cache_dir, episode.id, "gt-covisibility", params=params)
+    without = _run(smoke, cache_dir, episode.id, "none", params=params)
     assert with_loops["error"] is None and without["error"] is None
     assert with_loops["success"]
     assert with_loops["steps"] < without["steps"]

@@ -230,11 +230,11 @@ class PixelLoopAgent:
         return costmap
 
     def drive_back(self) -> bool:
-        """After looking around: start driving back along the route if the map frames behind
-        the first reference are cheaper than every view found (see `agents/route_reversal`)."""
+        """Start driving back along the route if the map frames behind the first reference
+        are cheaper than every view found (see `agents/route_reversal`)."""
         reference, view, score, pose = self._start
         if view.intrinsics != self.navmap.run.intrinsics:
-            return False  # PnP between live and map frames assumes one camera
+            return False  # the fits between live and map frames assume one camera
         lo = max(0, reference - self.reversal.max_frames)
         costs = np.full(reference, np.inf)
         for f in range(lo, reference):
@@ -303,7 +303,9 @@ class PixelLoopAgent:
                 if self.backtrack is not None:
                     self.backtrack.localized(self.debug["verified_matches"])
                 if self._first:
+                    t = time.perf_counter()
                     self.first_localization(depth)
+                    self.timings["control"] += time.perf_counter() - t
                 if self.look is not None:
                     self.look.observe(self.debug["score"])
                     self.counts["looked_around"] = self.look.looked
@@ -326,9 +328,12 @@ class PixelLoopAgent:
             action, debug = self.driver.turn(costmap, depth, intr, odometry, back)
         else:
             target = None if self.reversal is None else self.reversal.target()
+            reversing = target is not None
             if target is None and self.backtrack is not None:
                 target = self.backtrack.target()
             action, debug = self.driver.act(costmap, depth, intr, odometry, target)
+            if reversing and debug["mode"] == "retrace":
+                debug["mode"] = "reverse"
             if debug["mode"] == "recovery" and self.reversal is not None:
                 self.reversal.stop()  # blocked: the odometry path has drifted into a wall
         if self.backtrack is not None:
