@@ -20,6 +20,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pixelloop_bench.agents.odometry_frame import integrate, to_robot
+
 
 @dataclass
 class Backtracker:
@@ -48,10 +50,7 @@ class Backtracker:
     def move(self, odometry: np.ndarray) -> None:
         """Integrate the last step's wheel odometry (forward, left, turn in the robot frame
         before the step) and record a path point every `spacing` metres."""
-        fwd, left, turn = (float(v) for v in odometry)
-        x, y, yaw = self._pose
-        c, s = math.cos(yaw), math.sin(yaw)
-        self._pose = np.array([x + c * fwd - s * left, y + s * fwd + c * left, yaw + turn])
+        self._pose = integrate(self._pose, odometry)
         if self.active:
             return  # retracing: the path behind is consumed, not extended
         last = self._path[-1]
@@ -89,11 +88,9 @@ class Backtracker:
         """The next path point to drive to, in the robot frame (x forward, y left), or None
         when not retracing. Reached points are dropped; at the marked one retracing ends."""
         while self.active:
-            x, y, _ = self._path[-1]
-            dx, dy = x - self._pose[0], y - self._pose[1]
-            if math.hypot(dx, dy) > self.reach:
-                c, s = math.cos(self._pose[2]), math.sin(self._pose[2])
-                return np.array([c * dx + s * dy, -s * dx + c * dy])
+            rel = to_robot(self._path[-1], self._pose)
+            if math.hypot(*rel) > self.reach:
+                return rel
             if len(self._path) - 1 <= self._goal:
                 self._goal = None  # arrived: search again from here
                 self._path[-1][:2] = self._pose[:2]
