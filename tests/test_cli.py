@@ -36,3 +36,19 @@ def test_bad_input_exits_2_naming_what_is_wrong(capsys):
     assert "missing.json: cannot read" in capsys.readouterr().out
     with pytest.raises(SystemExit):
         main(["no-such-command"])
+
+
+def test_oracle_runs_only_the_scenes_asked_for_and_tables_all_recorded(cache_dir, tmp_path, capsys):
+    out = tmp_path / "oracle.jsonl"
+    base = ["--cache-dir", str(cache_dir), "oracle", "--protocol", "episodes/smoke.json"]
+    assert main([*base, "--out", str(out), "--workers", "1", "--scenes", "tiny_ring"]) == 0
+    lines = out.read_text().splitlines()
+    assert len(lines) == 4 and all('"scene": "tiny_ring"' in line for line in lines)
+    table = (tmp_path / "oracle.md").read_text()
+    assert "tiny_ring" in table and "tiny_corridor" not in table
+    assert main([*base, "--out", str(out), "--workers", "1", "--scenes", "tiny_corridor"]) == 0
+    assert len(out.read_text().splitlines()) == 8  # tiny_ring's episodes were not run again
+    table = (tmp_path / "oracle.md").read_text()
+    assert "tiny_ring" in table and "tiny_corridor" in table
+    assert main([*base, "--out", str(out), "--scenes", "bench_0"]) == 2
+    assert "no episodes in scenes ['bench_0']" in capsys.readouterr().err

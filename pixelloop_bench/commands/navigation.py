@@ -35,17 +35,17 @@ def cmd_eval(args: argparse.Namespace) -> int:
     """The full benchmark: scenes, mapping runs, protocol check, oracle, loops, maps, the
     costmap-MAE table and the navigation sweeps with their tables."""
     from pixelloop_bench.eval.pipeline import run_eval
-    from pixelloop_bench.scenes.scene import list_scenes
+    from pixelloop_bench.protocol.schema import load_protocol
 
     t0 = time.perf_counter()
     opts = _eval_options(args, args.protocol, args.results)
-    scenes = args.scenes or None
-    args.split = "benchmark"
+    scenes = list(args.scenes or load_protocol(args.protocol).scenes())  # the protocol's scenes
+    args.split = None
     print("== scenes ==")
     args.scenes = scenes
     cmd_scenes(args)
     print("\n== mapping runs ==")
-    args.scene = scenes or list_scenes("benchmark")
+    args.scene = scenes
     args.width, args.height = 160, 120
     cmd_map_run(args)
     print("\n== protocol ==")

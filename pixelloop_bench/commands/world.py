@@ -138,10 +138,18 @@ def cmd_oracle(args: argparse.Namespace) -> int:
 
     protocol = load_protocol(args.protocol)
     spec = load_agent_spec(Path(repo_root() or ".") / "baselines" / "oracle.yaml")
-    run_sweep(protocol, spec, args.out, workers=args.workers, cache_dir=args.cache_dir)
+    scenes = list(getattr(args, "scenes", None) or protocol.scenes())
+    unknown = sorted(set(scenes) - set(protocol.scenes()))
+    if unknown:
+        raise ValueError(f"{args.protocol}: no episodes in scenes {unknown}")
+    run_sweep(
+        protocol, spec, args.out, workers=args.workers, cache_dir=args.cache_dir, scenes=scenes
+    )
+    # the table covers every recorded episode of this protocol, not only this call's scenes
     records = load_records(args.out, config_key(spec, protocol))
+    recorded = {r["scene"] for r in records}
     rows = []
-    for scene in [*protocol.scenes(), "all"]:
+    for scene in [*(s for s in protocol.scenes() if s in recorded), "all"]:
         mine = [r for r in records if scene in ("all", r["scene"])]
         agg = aggregate(mine)
         steps = np.array([r["steps"] for r in mine])
@@ -204,4 +212,5 @@ def register(sub) -> None:
     p.add_argument("--protocol", default="episodes/protocol-73.json")
     p.add_argument("--out", default="results/protocol/oracle.jsonl")
     p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--scenes", nargs="*", default=None, help="a subset of the scenes")
     p.set_defaults(func=cmd_oracle)
