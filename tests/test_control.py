@@ -9,6 +9,7 @@ from pixelloop_bench.agents.backtrack import Backtracker
 from pixelloop_bench.agents.bev import ObstacleGrid, birds_eye, free_segments
 from pixelloop_bench.agents.care import CARE
 from pixelloop_bench.agents.controller import WaypointController
+from pixelloop_bench.agents.driving import CostmapDriver
 from pixelloop_bench.agents.memory import FloorMemory
 from pixelloop_bench.agents.recovery import StuckRecovery
 from pixelloop_bench.sim.camera import Intrinsics, camera_pose, project, transform
@@ -185,3 +186,56 @@ def test_controller_drives_to_a_given_target_without_costs():
     action, debug = ctl.act(no_costs, depth, INTR, np.zeros(3), target=np.array([1.0, -0.3]))
     assert debug["mode"] == "retrace" and action[1] < 0  # the target is to the right
     assert np.allclose(debug["waypoints"][-1], [1.0, -0.3])
+
+
+def test_memory_keeps_blocked_points_as_obstacles_for_its_horizon():
+    mem = FloorMemory(horizon=3)
+    mem.block(np.array([[0.3, 0.0]]))  # nothing seen yet
+    mem.move(np.array([0.0, 0.0, math.pi / 2]))
+    assert np.allclose(mem.obstacles(), [[0.0, -0.3]], atol=1e-9)
+    for _ in range(2):
+        mem.add(np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)))
+    assert len(mem.obstacles()) == 1
+    mem.add(np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)))
+    assert len(mem.obstacles()) == 0  # gone with the view it was added to
+
+
+def _world_costs(depth: np.ndarray, pose: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    """Per pixel, the straight-line distance from the floor point it sees to `goal`."""
+    v, u = np.mgrid[0:120, 0:160]
+    cam = np.stack([(u - INTR.cx) / INTR.fx * depth, (v - INTR.cy) / INTR.fy * depth, depth], -1)
+    world = transform(pose, cam.reshape(-1, 3)).reshape(120, 160, 3)
+    cost = np.linalg.norm(world[..., :2] - goal, axis=-1)
+    return np.where(np.isfinite(depth), cost, np.inf).astype(np.float32)
+
+
+def _stuck_then_recovered(mark_blocked: bool) -> tuple[dict, CostmapDriver]:
+    """Push towards a goal 4 m ahead without moving until the stuck rule turns the robot;
+    then the first driving step after the recovery turn."""
+    driver = CostmapDriver(mark_blocked=mark_blocked)
+    driver.reset(0.9)
+    points, goal, yaw = scene_points(), np.array([4.0, 0.0]), 0.0
+    odometry = np.zeros(3)
+    for _ in range(60):
+        pose = camera_pose(0.0, 0.0, yaw, 0.9)
+        depth = render_depth(points, pose)
+        action, debug = driver.act(_world_costs(depth, pose, goal), depth, INTR, odometry)
+        if debug["mode"] != "recovery" and driver.recovery.triggered:
+            return debug, driver
+        odometry = np.array([0.0, 0.0, float(action[1])])  # blocked: turns happen, moves not
+        yaw += float(action[1])
+    raise AssertionError("the stuck rule never fired")
+
+
+def test_a_blocked_heading_is_not_driven_into_again_after_the_stuck_turn():
+    plain, _ = _stuck_then_recovered(mark_blocked=False)
+    marked, driver = _stuck_then_recovered(mark_blocked=True)
+    bearing = {
+        name: math.atan2(d["waypoints"][-1][1], d["waypoints"][-1][0])
+        for name, d in (("plain", plain), ("marked", marked))
+    }
+    # the goal (and the blocked heading) is now about 45 degrees to one side of the robot
+    assert plain["mode"] == "waypoints" and abs(bearing["plain"]) > math.radians(25)
+    assert marked["mode"] == "waypoints"
+    blocked = -math.copysign(math.radians(45), driver.recovery._direction)
+    assert abs(bearing["marked"] - blocked) > abs(bearing["plain"] - blocked) + math.radians(30)

@@ -59,6 +59,14 @@ class FloorMemory:
         while len(self._frames) > self.horizon:
             self._frames.popleft()
 
+    def block(self, points: np.ndarray) -> None:
+        """Remember robot-frame points as obstacles the camera did not show (a heading the
+        robot could not drive), for as long as the latest view is remembered."""
+        if not self._frames:
+            self.add(np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)))
+        last = self._frames[-1]
+        last["obstacles"] = np.concatenate([last["obstacles"], np.asarray(points, np.float64)])
+
     def floor(self) -> tuple[np.ndarray, np.ndarray]:
         if not self._frames:
             return np.zeros((0, 2)), np.zeros(0)

@@ -162,6 +162,7 @@ class PixelLoopAgent:
             "looked_around": 0,
             "reversals": 0,
             "anchors": 0,
+            "recoveries": 0,  # stuck-rule turns
         }
 
     def choose_reference(
@@ -341,5 +342,6 @@ class PixelLoopAgent:
             self.counts["retraces"] = self.backtrack.retraces
         self.timings["control"] += time.perf_counter() - t0
         self.counts["global_searches"] = self.localizer.global_searches
+        self.counts["recoveries"] = self.driver.recovery.triggered
         self.debug.update(costmap=costmap if perceive else None, perceived=perceive, **debug)
         return action
