@@ -8,7 +8,8 @@ from pixelloop_bench.cli import build_parser, main
 
 COMMANDS = {
     "scenes", "scene-pictures", "map-run", "make-protocol", "validate", "protocol-pictures",
-    "oracle", "loops", "matching", "costmap-mae", "eval", "strip", "diagnose", "smoke", "bench",
+    "oracle", "loops", "matching", "costmap-mae", "eval", "tables", "strip", "diagnose", "smoke",
+    "bench",
 }  # fmt: skip
 
 
@@ -34,6 +35,8 @@ def test_bad_input_exits_2_naming_what_is_wrong(capsys):
     assert "unknown bench section(s) ['nosuch']" in capsys.readouterr().err
     assert main(["validate", "--protocol", "missing.json"]) == 1
     assert "missing.json: cannot read" in capsys.readouterr().out
+    assert main(["tables", "no-such-run"]) == 2
+    assert "no-such-run/episodes.jsonl: no episode records" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["no-such-command"])
 

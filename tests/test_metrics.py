@@ -2,9 +2,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from pixelloop_bench.eval import metrics
+from pixelloop_bench.eval.intervals import paired_difference, success_interval
 
 
 def test_spl_hand_computed():
@@ -65,3 +67,35 @@ def test_episode_seconds_sum_per_configuration():
         {"agent": "PixelLoop", "loop_source": "none", "wall_s": 4.5},
     ]
     assert episode_seconds(recs) == {"PixelLoop [detected]": 2.5, "PixelLoop [none]": 14.5}
+
+
+def test_success_interval_is_wilsons():
+    # 45 of 73 by hand: p = 0.6164, z = 1.96; centre (p + z^2/2n) / (1 + z^2/n) = 0.6106,
+    # half width z sqrt(p(1-p)/n + z^2/4n^2) / (1 + z^2/n) = 0.1089
+    low, high = success_interval(45, 73)
+    assert low == pytest.approx(0.5017, abs=1e-4) and high == pytest.approx(0.7195, abs=1e-4)
+    assert success_interval(0, 10)[0] == 0.0 and success_interval(10, 10)[1] == 1.0
+    # four times the episodes, about half the width
+    w73, w292 = (h - lo for lo, h in (success_interval(45, 73), success_interval(180, 292)))
+    assert 0.45 < w292 / w73 < 0.55
+    with pytest.raises(ValueError, match="successes"):
+        success_interval(11, 10)
+
+
+def test_paired_difference_mean_and_interval():
+    assert paired_difference(np.ones(5), np.zeros(5)) == (1.0, 1.0, 1.0)  # no spread
+    rng = np.random.default_rng(3)
+    a = rng.random(400)
+    mean, low, high = paired_difference(a + 0.1, a)
+    assert mean == pytest.approx(0.1) and low == pytest.approx(0.1) == high
+    # 20 wins, 5 losses, 48 ties of 73: +15 / 73; the bootstrap standard error of a mean of
+    # such draws is sqrt(var / n) = 0.0597, so the 95 % interval is about +-0.117 wide
+    diff = np.r_[np.ones(20), -np.ones(5), np.zeros(48)]
+    mean, low, high = paired_difference(diff, np.zeros(73), seed=1)
+    assert mean == pytest.approx(15 / 73)
+    assert low == pytest.approx(mean - 0.117, abs=0.02) and high == pytest.approx(
+        mean + 0.117, abs=0.02
+    )
+    assert paired_difference(diff, np.zeros(73), seed=1) == (mean, low, high)  # seeded
+    with pytest.raises(ValueError, match="equal-length"):
+        paired_difference(np.ones(3), np.ones(4))

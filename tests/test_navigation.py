@@ -10,7 +10,7 @@ import pytest
 
 from pixelloop_bench.agents.pixelloop import reference_score
 from pixelloop_bench.agents.registry import load_agent_spec
-from pixelloop_bench.eval.nav_tables import nav_table, write_nav_tables
+from pixelloop_bench.eval.nav_tables import loop_gains, nav_table, write_nav_tables
 from pixelloop_bench.eval.runner import EpisodeRunner
 from pixelloop_bench.paths import repo_root
 from pixelloop_bench.protocol.schema import load_protocol
@@ -68,6 +68,37 @@ def test_nav_table_rows_and_shortcut_block(tmp_path):
     ours, paper = text.split("## Reference")
     assert "68.5" in paper and "68.5" not in ours  # the paper's numbers stay in their block
     assert "Shortcut episodes" in ours and "(detour ratio >= 2, 1 episodes)" in ours
+    # SR of 1 in 2 with its Wilson interval; the gain over no loops, signed
+    assert "| 50.0 | 9.5-90.5 |" in ours and "| +0.0 |" in ours
+    gains = (tmp_path / "nav_gains.csv").read_text().splitlines()
+    assert len(gains) == 3 and gains[1].startswith("PixelLoop,classical,noisy,visual")
+
+
+def test_loop_gains_pair_episodes_with_the_no_loop_run():
+    rec = _record
+    recs = [
+        rec("a", "PixelLoop", "detected", True, 4.0, 5.0, 0.2, True),
+        rec("b", "PixelLoop", "detected", True, 4.0, 4.0, 0.2, False),
+        rec("c", "PixelLoop", "detected", False, 4.0, 8.0, 2.0, False),
+        rec("a", "PixelLoop", "none", False, 4.0, 10.0, 4.0, True),
+        rec("b", "PixelLoop", "none", True, 4.0, 8.0, 0.1, False),
+        rec("c", "PixelLoop", "none", True, 4.0, 4.0, 0.1, False),
+        rec("d", "PixelLoop", "none", True, 4.0, 4.0, 0.1, False),  # no detected record: unpaired
+    ]
+    gains = loop_gains(recs).set_index("loops")
+    row = gains.loc["Detected"]
+    assert row["episodes"] == 3 and (row["gained"], row["lost"]) == (1, 1)  # a; c
+    assert row["dSR"] == pytest.approx(0.0)
+    # SPL with loops 0.8, 1.0, 0; without 0, 0.5, 1.0: mean difference 0.3 / 3
+    assert row["dSPL-A"] == pytest.approx(100 * 0.3 / 3)
+    assert row["dSPL-A_low"] <= row["dSPL-A"] <= row["dSPL-A_high"]
+    assert row["dSR_low"] < 0 < row["dSR_high"]
+    short = loop_gains(recs, shortcut_only=True).set_index("loops")
+    assert short.loc["Detected", "dSR"] == 100.0 and short.loc["Detected", "episodes"] == 1
+    # two agent files with one name: their records cannot be told apart
+    twin = {**recs[0], "episode": "b"}
+    with pytest.raises(ValueError, match="recorded by more than one configuration"):
+        loop_gains([*recs, twin])
 
 
 def test_nav_table_marks_every_use_of_ground_truth():

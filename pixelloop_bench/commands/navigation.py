@@ -1,5 +1,5 @@
-"""Commands that drive agents: eval (the benchmark), strip (what an agent saw), diagnose (why
-an episode failed), smoke."""
+"""Commands that drive agents: eval (the benchmark), tables (a run's navigation tables
+again), strip (what an agent saw), diagnose (why an episode failed), smoke."""
 
 from __future__ import annotations
 
@@ -174,6 +174,24 @@ def _one_episode_args(p: argparse.ArgumentParser, protocol: str, example: str, l
     p.add_argument("--localization", default=None)
 
 
+def cmd_tables(args: argparse.Namespace) -> int:
+    """Rewrite a run's navigation tables (nav.md, nav.csv) from its episodes.jsonl."""
+    from pixelloop_bench.eval.nav_tables import records_title, write_nav_tables
+    from pixelloop_bench.eval.runner import load_records
+
+    run = Path(args.run)
+    path = run / "episodes.jsonl"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no episode records (expected a run folder of eval)")
+    records = load_records(path)
+    if not records:
+        raise ValueError(f"{path}: no episode records in the file")
+    table = write_nav_tables(records, run, args.title or records_title(records))
+    print(table.to_string(index=False))
+    print(f"written to {run / 'nav.md'}, nav.csv and nav_gains.csv")
+    return 0
+
+
 def register(sub) -> None:
     """Add these commands to the `pixelloop-bench` sub-parsers."""
     p = sub.add_parser("eval", help="the full benchmark: tables I and II")
@@ -195,6 +213,11 @@ def register(sub) -> None:
     p.add_argument("--no-costmap-mae", action="store_true", help="skip the Table I stage")
     p.add_argument("--no-loop-report", action="store_true", help="skip the loop report")
     p.set_defaults(func=cmd_eval)
+
+    p = sub.add_parser("tables", help="rewrite a run's navigation tables from its records")
+    p.add_argument("run", help="a run folder, results/<run-id>/, holding episodes.jsonl")
+    p.add_argument("--title", default=None, help="the tables' title (default: from records)")
+    p.set_defaults(func=cmd_tables)
 
     p = sub.add_parser("strip", help="what an agent saw along one episode (costmap strips)")
     _one_episode_args(p, "episodes/protocol-73.json", "bench_0-g1-s2", "none,detected")

@@ -1,6 +1,8 @@
 """The navigation table (paper Table II) from episode records: rows agent x loop source,
 columns SR, SPL-S, SPL-A, SSPL (x 100), for all episodes and for the shortcut episodes
-(detour ratio >= 2); the paper's PixelLoop rows in a separate, labelled reference block."""
+(detour ratio >= 2), each success rate with its 95 % interval; the gain of every loop source
+over no loops, paired by episode; the paper's PixelLoop rows in a separate, labelled
+reference block."""
 
 from __future__ import annotations
 
@@ -10,6 +12,7 @@ from pathlib import Path
 import pandas as pd
 
 from pixelloop_bench.eval import metrics
+from pixelloop_bench.eval.intervals import paired_difference, success_interval
 from pixelloop_bench.eval.maps import loop_label
 from pixelloop_bench.io import atomic_write_text
 
@@ -48,6 +51,7 @@ def nav_table(records: Iterable[dict], shortcut_only: bool = False) -> pd.DataFr
     for key, group in df.groupby(list(GROUP), sort=False):
         opts = dict(zip(GROUP, key, strict=True))
         agg = metrics.aggregate(group.to_dict("records"))
+        low, high = success_interval(int(group["success"].sum()), len(group))
         rows.append(
             {
                 "agent": agent_label(opts["agent"], opts["loop_source"]),
@@ -57,10 +61,57 @@ def nav_table(records: Iterable[dict], shortcut_only: bool = False) -> pd.DataFr
                 "localization": opts["localization"],
                 "privileged": bool(opts["privileged"]),
                 **agg,
+                "SR_low": 100.0 * low,
+                "SR_high": 100.0 * high,
                 "errors": int(group["error"].notna().sum()),
                 "steps_median": float(group["steps"].median()),
             }
         )
+    return pd.DataFrame(rows)
+
+
+def loop_gains(records: Iterable[dict], shortcut_only: bool = False) -> pd.DataFrame:
+    """Per configuration with loops: SR and SPL-A minus those of the same configuration
+    without loops (loop source `none`) on the same episodes, with paired bootstrap 95 %
+    intervals, and the episodes only one of the two succeeds on."""
+    df = pd.DataFrame(list(records))
+    if df.empty:
+        return pd.DataFrame()
+    if shortcut_only:
+        df = df[df["shortcut"]]
+    same = [g for g in GROUP if g != "loop_source"]
+    rows = []
+    for key, group in df.groupby(same, sort=False):
+        by_loops = {src: g.set_index("episode") for src, g in group.groupby("loop_source")}
+        for src, runs in by_loops.items():
+            if runs.index.has_duplicates:
+                raise ValueError(
+                    f"{key[0]} with loops {src}: episode "
+                    f"{runs.index[runs.index.duplicated()][0]!r} recorded by more than one "
+                    "configuration; give the agent files different names"
+                )
+        base = by_loops.get("none")
+        if base is None:
+            continue
+        for src, runs in by_loops.items():
+            if src == "none":
+                continue
+            common = runs.index.intersection(base.index)
+            if common.empty:
+                continue
+            with_l, without = runs.loc[common], base.loc[common]
+            row = dict(zip(same, key, strict=True))
+            row["agent"] = agent_label(row["agent"], src)
+            row.update({"loops": loop_label(src), "episodes": len(common)})
+            for name, col in (("SR", "success"), ("SPL-A", "spl")):
+                mean, low, high = paired_difference(
+                    100.0 * with_l[col].astype(float).to_numpy(),
+                    100.0 * without[col].astype(float).to_numpy(),
+                )
+                row.update({f"d{name}": mean, f"d{name}_low": low, f"d{name}_high": high})
+            row["gained"] = int((with_l["success"] & ~without["success"]).sum())
+            row["lost"] = int((~with_l["success"] & without["success"]).sum())
+            rows.append(row)
     return pd.DataFrame(rows)
 
 
@@ -96,27 +147,61 @@ def speed_table(records: Iterable[dict]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def _with_intervals(df: pd.DataFrame) -> pd.DataFrame:
+    """Each `X_low`, `X_high` pair of columns shown as one `X 95% CI` text column."""
+    out = df.copy()
+    for col in [c for c in df.columns if f"{c}_low" in df.columns]:
+        text = [
+            f"{lo:+.1f} to {hi:+.1f}" if col.startswith("d") else f"{lo:.1f}-{hi:.1f}"
+            for lo, hi in zip(df[f"{col}_low"], df[f"{col}_high"], strict=True)
+        ]
+        out = out.drop(columns=[f"{col}_low", f"{col}_high"])
+        out.insert(out.columns.get_loc(col) + 1, f"{col} 95% CI", text)
+    return out
+
+
 def _markdown(df: pd.DataFrame) -> str:
     if df.empty:
         return "(no episodes)\n"
+    df = _with_intervals(df)
     cols = list(df.columns)
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for _, r in df.iterrows():
         cells = []
         for c in cols:
             v = r[c]
-            cells.append(f"{v:.1f}" if isinstance(v, float) else str(v))
+            if isinstance(v, float):
+                cells.append(f"{v:+.1f}" if c.startswith("d") else f"{v:.1f}")
+            else:
+                cells.append(str(v))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
+def records_title(records: list[dict]) -> str:
+    """`protocol P, N scenes, sensor S` from the records' configuration keys (which start
+    with the protocol name and the sensor tag)."""
+    protocols = sorted({r["config_key"].split("/")[0] for r in records})
+    sensors = sorted({r["config_key"].split("/")[1] for r in records})
+    scenes = {r["scene"] for r in records}
+    return f"protocol {', '.join(protocols)}, {len(scenes)} scenes, sensor {', '.join(sensors)}"
+
+
 def write_nav_tables(records: list[dict], out_dir: str | Path, title: str) -> pd.DataFrame:
-    """results/<run-id>/nav.csv and nav.md; returns the all-episodes table."""
+    """results/<run-id>/nav.csv, nav_gains.csv (loops against no loops) and nav.md;
+    returns the all-episodes table."""
     out = Path(out_dir)
     full = nav_table(records)
     short = nav_table(records, shortcut_only=True)
     both = pd.concat([full.assign(episodes_set="all"), short.assign(episodes_set="shortcut")])
     atomic_write_text(out / "nav.csv", both.to_csv(index=False, float_format="%.2f"))
+    gains = pd.concat(
+        [
+            loop_gains(records).assign(episodes_set="all"),
+            loop_gains(records, shortcut_only=True).assign(episodes_set="shortcut"),
+        ]
+    )
+    atomic_write_text(out / "nav_gains.csv", gains.to_csv(index=False, float_format="%.2f"))
     n_short = sum(bool(r["shortcut"]) for r in {r["episode"]: r for r in records}.values())
     paper = pd.DataFrame(PAPER_PIXELLOOP, columns=["loops", "SR", "SPL-S", "SPL-A", "SSPL"])
     text = [
@@ -135,6 +220,20 @@ def write_nav_tables(records: list[dict], out_dir: str | Path, title: str) -> pd
         f"## Shortcut episodes (detour ratio >= 2, {n_short} episodes)",
         "",
         _markdown(short),
+        "## Loops against no loops (the same configuration and episodes)",
+        "",
+        "dSR, dSPL-A: the loop source's value minus the no-loop value, x 100, with 95 % "
+        "intervals from a paired bootstrap over episodes (10,000 resamples); gained / lost: "
+        "episodes that only the loop source / only the no-loop agent succeeds on. SR 95% CI "
+        "in the tables above: the Wilson score interval. Both intervals cover the choice of "
+        "episodes, not sensor noise.",
+        "",
+        "All episodes:",
+        "",
+        _markdown(loop_gains(records)),
+        "Shortcut episodes:",
+        "",
+        _markdown(loop_gains(records, shortcut_only=True)),
         "## Speed (one worker process per core; all stages of every step)",
         "",
         _markdown(speed_table(records)),
