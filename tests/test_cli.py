@@ -26,6 +26,7 @@ def test_eval_defaults_are_the_headline_sweep():
     assert args.protocol == "episodes/protocol-73.json"
     assert args.loops == ["none,gt-covisibility,detected"] and args.workers == 2
     assert args.matcher is None and args.localization is None  # the agent files decide
+    assert args.seed is None and build_parser().parse_args(["eval", "--seed", "2"]).seed == 2
 
 
 def test_bad_input_exits_2_naming_what_is_wrong(capsys):

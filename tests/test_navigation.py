@@ -10,8 +10,8 @@ import pytest
 
 from pixelloop_bench.agents.pixelloop import reference_score
 from pixelloop_bench.agents.registry import load_agent_spec
-from pixelloop_bench.eval.nav_tables import loop_gains, nav_table, write_nav_tables
-from pixelloop_bench.eval.runner import EpisodeRunner
+from pixelloop_bench.eval.nav_tables import loop_gains, nav_table, seed_spread, write_nav_tables
+from pixelloop_bench.eval.runner import EpisodeRunner, SensorDepth, draw_name
 from pixelloop_bench.paths import repo_root
 from pixelloop_bench.protocol.schema import load_protocol
 
@@ -99,6 +99,47 @@ def test_loop_gains_pair_episodes_with_the_no_loop_run():
     twin = {**recs[0], "episode": "b"}
     with pytest.raises(ValueError, match="recorded by more than one configuration"):
         loop_gains([*recs, twin])
+
+
+def test_seeds_are_rows_of_their_own_and_spread_over_seeds(tmp_path):
+    rec = _record
+    seed0 = [
+        rec("a", "PixelLoop", "detected", True, 4.0, 5.0, 0.2, True),
+        rec("b", "PixelLoop", "detected", True, 4.0, 4.0, 0.2, False),
+        rec("c", "PixelLoop", "detected", False, 4.0, 8.0, 2.0, False),
+    ]
+    seed1 = [
+        {**seed0[0], "seed": 1},
+        {**seed0[1], "seed": 1, "success": False, "spl": 0.0},
+        {**seed0[2], "seed": 1, "success": True, "spl": 0.5},
+    ]
+    table = nav_table(seed0 + seed1).set_index("seed")  # seed 0 records carry no seed field
+    assert list(table.index) == [0, 1] and table.loc[1, "SR"] == pytest.approx(200 / 3)
+    spread = seed_spread(seed0 + seed1).iloc[0]
+    assert spread["seeds"] == "0 / 1" and spread["episodes"] == 3
+    assert spread["SR per seed"] == "66.7 / 66.7" and spread["episodes that flip"] == 2
+    assert spread["SPL-A"] == pytest.approx(100 * ((0.8 + 1.0) / 3 + (0.8 + 0.5) / 3) / 2)
+    assert seed_spread(seed0).empty
+    write_nav_tables(seed0 + seed1, tmp_path, "test")
+    assert "## Over seeds" in (tmp_path / "nav.md").read_text()
+
+
+def test_seed_zero_keeps_its_draws_and_other_seeds_draw_anew():
+    spec = load_agent_spec(ROOT / "baselines" / "pixelloop.yaml")
+    assert "seed" not in str(spec.key()) and spec.with_options(seed=1).key() != spec.key()
+    assert spec.with_options(seed=0).key() == spec.key()
+    assert draw_name("bench_0-g0-s0", 0) == "bench_0-g0-s0"  # as recorded before seeds
+    depth = np.full((12, 16), 2.5, np.float32)
+    depth[:, 8:] = 5.0  # an edge, where the noise model drops pixels at random
+    obs = {"depth": depth, "rgb": np.zeros((12, 16, 3), np.uint8)}
+
+    def sensed(seed):
+        return SensorDepth("noisy", draw_name("bench_0-g0-s0", seed))(obs, 3)["depth"]
+
+    assert np.array_equal(sensed(0), sensed(0), equal_nan=True)
+    assert not np.array_equal(sensed(0), sensed(1), equal_nan=True)
+    with pytest.raises(ValueError, match="seed must be an integer >= 0"):
+        spec.with_options(seed=-1)
 
 
 def test_nav_table_marks_every_use_of_ground_truth():

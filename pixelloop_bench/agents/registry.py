@@ -31,6 +31,7 @@ class AgentSpec:
     depth: str = "noisy"
     localization: str = "visual"  # visual | oracle (nearest map poses: an ablation)
     privileged: bool = False  # ground-truth pose and geodesic oracle (the oracle agent only)
+    seed: int = 0  # the draws of the live depth noise and of RANSAC (a rerun with new draws)
     description: str = ""
 
     def __post_init__(self) -> None:
@@ -38,11 +39,15 @@ class AgentSpec:
             raise ValueError(
                 f"localization must be 'visual' or 'oracle', got {self.localization!r}"
             )
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
 
     def key(self) -> str:
         """Identifies the configuration: results of equal keys are interchangeable."""
         plain = to_plain(self)
         plain.pop("description")
+        if plain["seed"] == 0:  # seed 0 keeps the keys of the results recorded before seeds
+            plain.pop("seed")
         return hashlib.sha256(json.dumps(plain, sort_keys=True).encode()).hexdigest()[:12]
 
     def with_options(self, **changes) -> AgentSpec:

@@ -21,6 +21,7 @@ def _eval_options(args: argparse.Namespace, protocol: str, results: str):
         matcher=args.matcher,
         depth=args.depth,
         localization=args.localization,
+        seed=args.seed,
         scenes=tuple(args.scenes) if args.scenes else None,
         run_id=args.run_id,
         results=results,
@@ -207,6 +208,12 @@ def register(sub) -> None:
     p.add_argument("--matcher", default=None, help="override the agents' matcher (gt, ...)")
     p.add_argument("--depth", default=None, help="override the agents' depth (gt, noisy)")
     p.add_argument("--localization", default=None, help="visual or oracle (an ablation)")
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="seed of the live depth noise and RANSAC draws (default 0; others: reruns)",
+    )
     p.add_argument("--run-id", default=None, help="results/<run-id>/ (default: derived)")
     p.add_argument("--results", default="results")
     p.add_argument("--workers", type=int, default=2)

@@ -23,7 +23,7 @@ PAPER_PIXELLOOP = (
     ("None", 35.62, 80.45, 28.65, 40.70),
     ("SeqVLAD + UFM", 68.49, 91.15, 62.43, 73.97),
 )
-GROUP = ("agent", "loop_source", "matcher", "depth", "localization", "privileged")
+GROUP = ("agent", "loop_source", "matcher", "depth", "localization", "privileged", "seed")
 
 
 def agent_label(agent: str, loop_source: str) -> str:
@@ -33,21 +33,30 @@ def agent_label(agent: str, loop_source: str) -> str:
     return agent
 
 
-def nav_table(records: Iterable[dict], shortcut_only: bool = False) -> pd.DataFrame:
-    """One row per configuration: the options that shape it and the metrics."""
-    rows = []
+def _frame(records: Iterable[dict], shortcut_only: bool) -> pd.DataFrame:
+    """The records as a table, with every use of ground truth flagged as `privileged`: the
+    privileged option, oracle localization, or a ground-truth matcher (which sees the live
+    pose and rendered depth); records from before seeds existed ran seed 0."""
     df = pd.DataFrame(list(records))
     if df.empty:
-        return pd.DataFrame()
+        return df
     if shortcut_only:
-        df = df[df["shortcut"]]
-    # ground truth given to the agent: the privileged option, oracle localization, or a
-    # ground-truth matcher (which sees the live pose and rendered depth)
+        df = df[df["shortcut"]].copy()
     df["privileged"] = (
         df["privileged"].astype(bool)
         | (df["localization"] == "oracle")
         | df["matcher"].map(_ground_truth_matcher)
     )
+    df["seed"] = df["seed"].fillna(0).astype(int) if "seed" in df else 0
+    return df
+
+
+def nav_table(records: Iterable[dict], shortcut_only: bool = False) -> pd.DataFrame:
+    """One row per configuration: the options that shape it and the metrics."""
+    rows = []
+    df = _frame(records, shortcut_only)
+    if df.empty:
+        return pd.DataFrame()
     for key, group in df.groupby(list(GROUP), sort=False):
         opts = dict(zip(GROUP, key, strict=True))
         agg = metrics.aggregate(group.to_dict("records"))
@@ -60,6 +69,7 @@ def nav_table(records: Iterable[dict], shortcut_only: bool = False) -> pd.DataFr
                 "depth": opts["depth"],
                 "localization": opts["localization"],
                 "privileged": bool(opts["privileged"]),
+                "seed": int(opts["seed"]),
                 **agg,
                 "SR_low": 100.0 * low,
                 "SR_high": 100.0 * high,
@@ -74,11 +84,9 @@ def loop_gains(records: Iterable[dict], shortcut_only: bool = False) -> pd.DataF
     """Per configuration with loops: SR and SPL-A minus those of the same configuration
     without loops (loop source `none`) on the same episodes, with paired bootstrap 95 %
     intervals, and the episodes only one of the two succeeds on."""
-    df = pd.DataFrame(list(records))
+    df = _frame(records, shortcut_only)
     if df.empty:
         return pd.DataFrame()
-    if shortcut_only:
-        df = df[df["shortcut"]]
     same = [g for g in GROUP if g != "loop_source"]
     rows = []
     for key, group in df.groupby(same, sort=False):
@@ -112,6 +120,44 @@ def loop_gains(records: Iterable[dict], shortcut_only: bool = False) -> pd.DataF
             row["gained"] = int((with_l["success"] & ~without["success"]).sum())
             row["lost"] = int((~with_l["success"] & without["success"]).sum())
             rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def seed_spread(records: Iterable[dict]) -> pd.DataFrame:
+    """Per configuration run with several seeds (new draws of live depth noise and RANSAC),
+    on the episodes every seed ran: SR and SPL-A of each seed, their mean, and how many
+    episodes succeed with some seeds and fail with others."""
+    df = _frame(records, shortcut_only=False)
+    if df.empty:
+        return pd.DataFrame()
+    same = [g for g in GROUP if g != "seed"]
+    rows = []
+    for key, group in df.groupby(same, sort=False):
+        if group["seed"].nunique() < 2:
+            continue
+        outcome = group.pivot_table(index="episode", columns="seed", values="success")
+        spl = group.pivot_table(index="episode", columns="seed", values="spl")
+        common = outcome.dropna().index
+        outcome, spl = outcome.loc[common].astype(bool), spl.loc[common]
+        opts = dict(zip(same, key, strict=True))
+        sr, spla = 100.0 * outcome.mean(), 100.0 * spl.mean()
+        rows.append(
+            {
+                "agent": agent_label(opts["agent"], opts["loop_source"]),
+                "loops": loop_label(opts["loop_source"]),
+                "matcher": opts["matcher"],
+                "depth": opts["depth"],
+                "localization": opts["localization"],
+                "privileged": bool(opts["privileged"]),
+                "seeds": " / ".join(str(c) for c in outcome.columns),
+                "episodes": len(common),
+                "SR per seed": " / ".join(f"{v:.1f}" for v in sr),
+                "SR": float(sr.mean()),
+                "SPL-A per seed": " / ".join(f"{v:.1f}" for v in spla),
+                "SPL-A": float(spla.mean()),
+                "episodes that flip": int((outcome.any(axis=1) & ~outcome.all(axis=1)).sum()),
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -187,6 +233,21 @@ def records_title(records: list[dict]) -> str:
     return f"protocol {', '.join(protocols)}, {len(scenes)} scenes, sensor {', '.join(sensors)}"
 
 
+def _seed_block(records: list[dict]) -> list[str]:
+    spread = seed_spread(records)
+    if spread.empty:
+        return []
+    return [
+        "## Over seeds (reruns with new draws of the live depth noise and RANSAC)",
+        "",
+        "The same configuration and episodes run with each seed (`eval --seed N`); SR and "
+        "SPL-A: the mean over seeds; episodes that flip: succeed with some seeds, fail with "
+        "others.",
+        "",
+        _markdown(spread),
+    ]
+
+
 def write_nav_tables(records: list[dict], out_dir: str | Path, title: str) -> pd.DataFrame:
     """results/<run-id>/nav.csv, nav_gains.csv (loops against no loops) and nav.md;
     returns the all-episodes table."""
@@ -234,6 +295,7 @@ def write_nav_tables(records: list[dict], out_dir: str | Path, title: str) -> pd
         "Shortcut episodes:",
         "",
         _markdown(loop_gains(records, shortcut_only=True)),
+        *_seed_block(records),
         "## Speed (one worker process per core; all stages of every step)",
         "",
         _markdown(speed_table(records)),

@@ -37,6 +37,7 @@ class EvalOptions:
     matcher: str | None = None  # None: each agent file's own
     depth: str | None = None
     localization: str | None = None
+    seed: int | None = None  # None: each agent file's own (0 unless it says otherwise)
     scenes: tuple[str, ...] | None = None
     run_id: str | None = None
     results: str = "results"
@@ -69,6 +70,7 @@ def agent_specs(opts: EvalOptions) -> list[AgentSpec]:
                 ("matcher", opts.matcher),
                 ("depth", opts.depth),
                 ("localization", opts.localization),
+                ("seed", opts.seed),
             )
             if v is not None
         }

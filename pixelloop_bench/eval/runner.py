@@ -50,9 +50,10 @@ def run_episode(
     agent acted on it (for pictures; it must not change them)."""
     # OpenCV's RANSAC draws from a per-thread generator: reseed it so that an episode does not
     # depend on which episodes its worker ran before (results independent of --workers)
-    cv2.setRNGSeed(stable_seed("episode", episode.id) % (2**31))
+    draws = draw_name(episode.id, spec.seed)
+    cv2.setRNGSeed(stable_seed("episode", draws) % (2**31))
     started = time.perf_counter()
-    sense = SensorDepth(spec.depth, episode.id)
+    sense = SensorDepth(spec.depth, draws)
     obs, info = env.reset(options={"start": episode.start_pose, "goal": episode.goal_position})
     obs = sense(obs, 0)
     d0 = info["geodesic_distance"]
@@ -89,6 +90,7 @@ def run_episode(
         "depth": spec.depth,
         "localization": spec.localization,
         "privileged": context.privileged is not None,  # ground truth given to the agent
+        "seed": spec.seed,
         "protocol": protocol.name,
         "sensor": asdict(protocol.sensor),
         "detour_ratio": episode.detour_ratio,
@@ -112,22 +114,28 @@ def run_episode(
     }
 
 
+def draw_name(episode_id: str, seed: int) -> str:
+    """What an episode's random draws (live depth noise, RANSAC) are seeded from: seed 0 is
+    the episode id alone, so its draws are those of the results recorded before seeds."""
+    return episode_id if seed == 0 else f"{episode_id}#seed{seed}"
+
+
 class SensorDepth:
     """Replaces the rendered depth of each observation by the configuration's depth sensor
     (`gt`: unchanged; `noisy`: the RealSense-like model, seeded by episode and step); no
     return is nan."""
 
-    def __init__(self, name: str, episode_id: str) -> None:
+    def __init__(self, name: str, draws: str) -> None:
         from pixelloop_bench.perception.registry import get_depth_model
 
         self.model = get_depth_model(name if name != "none" else "gt")
-        self.episode_id = episode_id
+        self.draws = draws
         self.seconds = 0.0
 
     def __call__(self, obs: dict, step: int) -> dict:
         t0 = time.perf_counter()
         rendered = np.where(obs["depth"] > 0, obs["depth"], np.nan).astype(np.float32)
-        obs = {**obs, "depth": self.model(rendered, f"{self.episode_id}/{step}")}
+        obs = {**obs, "depth": self.model(rendered, f"{self.draws}/{step}")}
         self.seconds += time.perf_counter() - t0
         return obs
 
