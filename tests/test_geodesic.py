@@ -10,7 +10,8 @@ import trimesh
 from reference_geodesic import box, dijkstra_16, l_corridor, multi_room, room
 
 from pixelloop_bench.sim.geodesic import GeodesicOracle
-from pixelloop_bench.sim.navgrid import NavGridConfig, build_navgrid
+from pixelloop_bench.sim.navgrid import NavGridConfig
+from pixelloop_bench.sim.navgrid_build import build_navgrid
 
 S = 0.05
 R = NavGridConfig().agent_radius

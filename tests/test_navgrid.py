@@ -11,7 +11,8 @@ import trimesh
 from reference_geodesic import box, floor_slab, multi_room, quad, room, table, wall
 from scipy import ndimage
 
-from pixelloop_bench.sim.navgrid import NavGrid, NavGridConfig, build_navgrid, detect_ground_height
+from pixelloop_bench.sim.navgrid import NavGrid, NavGridConfig
+from pixelloop_bench.sim.navgrid_build import build_navgrid, detect_ground_height
 
 S = 0.05  # default cell size
 R = 0.1  # default agent radius

@@ -20,7 +20,8 @@ from pixelloop_bench.scenes.furniture import furnish
 from pixelloop_bench.scenes.geometry import write_obj
 from pixelloop_bench.scenes.layout import FloorPlan, generate_floorplan
 from pixelloop_bench.scenes.spec import SceneSpec
-from pixelloop_bench.sim.navgrid import NavGridConfig, build_navgrid
+from pixelloop_bench.sim.navgrid import NavGridConfig
+from pixelloop_bench.sim.navgrid_build import build_navgrid
 
 GENERATOR_VERSION = "1"
 MANIFEST = "scene.json"
