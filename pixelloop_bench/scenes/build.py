@@ -16,7 +16,7 @@ import trimesh
 
 from pixelloop_bench.config import to_plain
 from pixelloop_bench.scenes.building import Body, furniture_body, room_bodies, room_styles
-from pixelloop_bench.scenes.furniture import furnish
+from pixelloop_bench.scenes.furnishing import furnish
 from pixelloop_bench.scenes.geometry import write_obj
 from pixelloop_bench.scenes.layout import FloorPlan, generate_floorplan
 from pixelloop_bench.scenes.spec import SceneSpec
