@@ -51,6 +51,18 @@ def _frame(records: Iterable[dict], shortcut_only: bool) -> pd.DataFrame:
     return df
 
 
+def _configuration(opts: dict) -> dict:
+    """The columns that name a configuration: agent, loops, perception, ground truth."""
+    return {
+        "agent": agent_label(opts["agent"], opts["loop_source"]),
+        "loops": loop_label(opts["loop_source"]),
+        "matcher": opts["matcher"],
+        "depth": opts["depth"],
+        "localization": opts["localization"],
+        "privileged": bool(opts["privileged"]),
+    }
+
+
 def nav_table(records: Iterable[dict], shortcut_only: bool = False) -> pd.DataFrame:
     """One row per configuration: the options that shape it and the metrics."""
     rows = []
@@ -63,12 +75,7 @@ def nav_table(records: Iterable[dict], shortcut_only: bool = False) -> pd.DataFr
         low, high = success_interval(int(group["success"].sum()), len(group))
         rows.append(
             {
-                "agent": agent_label(opts["agent"], opts["loop_source"]),
-                "loops": loop_label(opts["loop_source"]),
-                "matcher": opts["matcher"],
-                "depth": opts["depth"],
-                "localization": opts["localization"],
-                "privileged": bool(opts["privileged"]),
+                **_configuration(opts),
                 "seed": int(opts["seed"]),
                 **agg,
                 "SR_low": 100.0 * low,
@@ -143,12 +150,7 @@ def seed_spread(records: Iterable[dict]) -> pd.DataFrame:
         sr, spla = 100.0 * outcome.mean(), 100.0 * spl.mean()
         rows.append(
             {
-                "agent": agent_label(opts["agent"], opts["loop_source"]),
-                "loops": loop_label(opts["loop_source"]),
-                "matcher": opts["matcher"],
-                "depth": opts["depth"],
-                "localization": opts["localization"],
-                "privileged": bool(opts["privileged"]),
+                **_configuration(opts),
                 "seeds": " / ".join(str(c) for c in outcome.columns),
                 "episodes": len(common),
                 "SR per seed": " / ".join(f"{v:.1f}" for v in sr),
