@@ -62,6 +62,34 @@ def test_reversal_drives_through_the_points_by_odometry():
     assert reversal.target() == pytest.approx([1.0, 0.0], abs=1e-9)  # the next point
     reversal.move(np.array([0.95, 0.0, 0.0]))
     assert reversal.target() is None and not reversal.active
+    assert reversal.look_back() is None  # without face_end: costmap following from here
+
+
+def test_reversal_faces_the_last_map_view_at_the_end_of_the_path():
+    reversal = RouteReversal(reach=0.1, face_end=True)
+    reversal.reset()
+    # one frame 1 m behind, whose map camera looked the robot's way (heading 0)
+    reversal.start(np.array([[-1.0, 0.0, 0.0]]), [9])
+    assert reversal.look_back() is None  # driving: no turn asked
+    reversal.move(np.array([0.0, 0.0, math.pi]))  # turned round to drive back
+    reversal.move(np.array([0.95, 0.0, 0.0]))
+    assert reversal.target() is None and not reversal.active
+    # now facing pi away from the map camera: turn by pi (either way), then localize
+    assert abs(reversal.look_back()) == pytest.approx(math.pi)
+    reversal.move(np.array([0.0, 0.0, math.pi - 0.1]))
+    assert reversal.look_back() == 0.0  # within tolerance: perceive facing the map view
+    reversal.perceived()
+    assert reversal.look_back() is None
+    reversal.start(np.array([[1.0, 0.0, math.pi]]), [9])  # 1 m ahead, looking back at us
+    reversal.move(np.array([1.0, 0.0, 0.0]))
+    assert reversal.target() is None and abs(reversal.look_back()) > 0.5
+    reversal.localized()  # a perception found a reference while turning: costmap following
+    assert reversal.look_back() is None
+    reversal.start(np.array([[1.0, 0.0, math.pi]]), [9])  # 1 m ahead, looking back at us
+    reversal.move(np.array([1.0, 0.0, 0.0]))
+    assert reversal.target() is None and abs(reversal.look_back()) > 0.5
+    reversal.stop()  # blocked while turning (the stuck rule): costmap following again
+    assert reversal.look_back() is None
 
 
 def test_map_odometry_follows_the_tiny_map_run(tiny_scene, cache_dir):

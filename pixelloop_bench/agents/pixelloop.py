@@ -303,6 +303,8 @@ class PixelLoopAgent:
             if self.debug["reference"] is not None:
                 if self.backtrack is not None:
                     self.backtrack.localized(self.debug["verified_matches"])
+                if self.reversal is not None:
+                    self.reversal.localized()
                 if self._first:
                     t = time.perf_counter()
                     self.first_localization(depth)

@@ -154,17 +154,21 @@ class RouteReversal:
     anchor_every: float = 0.0  # metres between looks back to re-anchor (0: never)
     anchor_perceptions: int = 3  # tries to localize once facing back
     tolerance: float = 0.15  # rad: facing back is done within this of the heading
+    # at the end of the path, if lost, turn to face the way the map camera looked at its last
+    # frame (the one view the map has of that place) until a perception localizes
+    face_end: bool = False
     _pose: np.ndarray = field(default_factory=lambda: np.zeros(3), init=False)
     _path: list = field(default_factory=list, init=False)  # (x, y, yaw, frame), next last
     _driven: float = field(default=0.0, init=False)  # metres since the last anchor
     _tries: int = field(default=-1, init=False)  # perceptions left facing back (-1: not)
+    _facing: float | None = field(default=None, init=False)  # heading to face at the end
     reversals: int = field(default=0, init=False)
     anchors: int = field(default=0, init=False)
 
     def reset(self) -> None:
         self._pose = np.zeros(3)
         self._path = []
-        self._driven, self._tries = 0.0, -1
+        self._driven, self._tries, self._facing = 0.0, -1, None
         self.reversals = self.anchors = 0
 
     @property
@@ -218,12 +222,18 @@ class RouteReversal:
             rel = to_robot(np.array(self._path[-1][:2]), self._pose)
             if np.hypot(*rel) > self.reach:
                 return rel
-            self._path.pop()
+            last = self._path.pop()
+            if not self._path and self.face_end:
+                self._facing = last[2]
         return None
 
     def look_back(self) -> float | None:
         """While re-anchoring: the turn (radians, robot frame) that faces the way the map
-        camera looked at the next path frame; 0 once facing it; None when driving on."""
+        camera looked at the next path frame (with `face_end`, at the path's last frame once
+        it is reached); 0 once facing it; None when driving on."""
+        if self._facing is not None:
+            err = (self._facing - self._pose[2] + math.pi) % (2 * math.pi) - math.pi
+            return 0.0 if abs(err) <= self.tolerance else err
         if self._tries < 0 and self.anchor_every > 0 and self._driven >= self.anchor_every:
             if len(self._path) > 2:
                 self._tries = self.anchor_perceptions
@@ -234,11 +244,19 @@ class RouteReversal:
         return 0.0 if abs(err) <= self.tolerance else err
 
     def perceived(self) -> None:
-        """One perception while facing back did not anchor the path."""
+        """One perception while facing back did not anchor the path (at the path's end:
+        the perception facing its last frame is done)."""
+        if self._facing is not None:
+            self._facing = None
+            return
         if self._tries > 0:
             self._tries -= 1
         if self._tries == 0:
             self._tries = -1
+
+    def localized(self) -> None:
+        """A perception found a reference: no need to face the last map view any more."""
+        self._facing = None
 
     def anchor(self, poses: np.ndarray, frames: list[int]) -> None:
         """The rest of the path re-measured from a localization (as `start`, from here)."""
@@ -249,4 +267,4 @@ class RouteReversal:
 
     def stop(self) -> None:
         self._path = []
-        self._tries = -1
+        self._tries, self._facing = -1, None
