@@ -4,6 +4,8 @@ behaviour: on a tiny scene whose route makes a long detour, loops shorten the wa
 from __future__ import annotations
 
 import math
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -272,3 +274,53 @@ def test_driving_back_reaches_a_goal_behind_sooner(smoke, cache_dir):
     assert plain["agent_stats"]["reversals"] == 0 and back["agent_stats"]["reversals"] == 1
     assert back["success"]
     assert back["steps"] < plain["steps"]
+
+
+PARENT = """
+import multiprocessing, sys, time
+from pixelloop_bench.eval.runner import exit_with_parent
+
+def sleep_forever():
+    exit_with_parent(interval=0.1)
+    time.sleep(120)
+
+if __name__ == "__main__":
+    child = multiprocessing.get_context("spawn").Process(target=sleep_forever)
+    child.start()
+    print(child.pid, flush=True)
+    time.sleep(120)
+"""
+
+
+def _running(pid: int) -> bool:
+    """Whether a process runs (a zombie, dead but not yet reaped by its new parent, does not)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except FileNotFoundError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+
+
+def test_a_worker_ends_when_the_sweep_that_started_it_is_killed(tmp_path):
+    """A sweep killed by SIGKILL (or SIGTERM) must not leave its workers running."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    if not Path("/proc/self/stat").exists():
+        pytest.skip("needs /proc to tell a running process from a zombie")
+    script = tmp_path / "parent.py"
+    script.write_text(PARENT)
+    parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    child = int(parent.stdout.readline())
+    time.sleep(1.0)
+    assert _running(child)  # alive while its parent is
+    parent.send_signal(signal.SIGKILL)
+    parent.wait()
+    deadline = time.monotonic() + 30
+    while _running(child):
+        if time.monotonic() > deadline:
+            os.kill(child, signal.SIGKILL)
+            raise AssertionError("the worker outlived its parent by 30 s")
+        time.sleep(0.1)

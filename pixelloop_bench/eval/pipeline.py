@@ -19,9 +19,9 @@ from pathlib import Path
 from pixelloop_bench.agents.registry import AgentSpec, load_agent_spec
 from pixelloop_bench.eval.runner import (
     config_key,
+    init_worker_process,
     load_records,
     run_sweep,
-    single_threaded,
     worker_context,
 )
 from pixelloop_bench.protocol.schema import Protocol, load_protocol
@@ -133,7 +133,7 @@ def prepare(protocol: Protocol, specs: list[AgentSpec], scenes: list[str], opts:
     if opts.workers <= 1:
         return [prepare_scene(*a) for a in args]
     with ProcessPoolExecutor(
-        max_workers=opts.workers, mp_context=worker_context(), initializer=single_threaded
+        max_workers=opts.workers, mp_context=worker_context(), initializer=init_worker_process
     ) as pool:
         futures = [pool.submit(prepare_scene, *a) for a in args]
         return [f.result() for f in futures]

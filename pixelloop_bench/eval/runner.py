@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 import resource
+import threading
 import time
 import traceback
 from collections.abc import Callable, Iterable
@@ -219,7 +220,7 @@ def worker_context():
 
 
 def single_threaded() -> None:
-    """One thread per worker process for OpenCV and torch: workers share the cores."""
+    """One thread per process for OpenCV and torch: worker processes share the cores."""
     import cv2
     import torch
 
@@ -227,9 +228,31 @@ def single_threaded() -> None:
     torch.set_num_threads(1)
 
 
+def init_worker_process() -> None:
+    """Set up a pool's worker: single-threaded, and ending with the process that started it."""
+    single_threaded()
+    exit_with_parent()
+
+
+def exit_with_parent(interval: float = 0.5) -> None:
+    """End this process once its parent is gone: a sweep killed with SIGTERM or SIGKILL
+    would otherwise leave its workers running their episodes for nobody."""
+    import multiprocessing
+
+    started_by = multiprocessing.parent_process()  # known even if it died before this call
+    parent = started_by.pid if started_by is not None else os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(interval)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
 def _init_worker(spec: AgentSpec, protocol: Protocol, cache_dir) -> None:
     global _WORKER
-    single_threaded()
+    init_worker_process()
     _WORKER = EpisodeRunner(spec, protocol, cache_dir)
 
 
