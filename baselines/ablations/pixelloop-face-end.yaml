@@ -1,7 +1,9 @@
 # Variant: at the end of the drive back along the route, if lost, turn to face the way the map
 # camera looked at the path's last frame (the one view the map has of that place) until a
 # perception localizes, instead of searching by turning in place.
-# Tuning protocol, detected loops: being measured.
+# Tuning protocol, detected loops: 29 of 48 episodes against the default's 30 (0 gained,
+# 1 lost; 13 of the 26 episodes that drive back changed), SPL-A 43.3 against 43.6; not
+# the default.
 name: PixelLoop-face-end
 agent: pixelloop
 loop_source: detected
