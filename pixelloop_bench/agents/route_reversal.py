@@ -232,15 +232,18 @@ class RouteReversal:
         camera looked at the next path frame (with `face_end`, at the path's last frame once
         it is reached); 0 once facing it; None when driving on."""
         if self._facing is not None:
-            err = (self._facing - self._pose[2] + math.pi) % (2 * math.pi) - math.pi
-            return 0.0 if abs(err) <= self.tolerance else err
+            return self._turn_to(self._facing)
         if self._tries < 0 and self.anchor_every > 0 and self._driven >= self.anchor_every:
             if len(self._path) > 2:
                 self._tries = self.anchor_perceptions
             self._driven = 0.0
         if self._tries < 0 or not self._path:
             return None
-        err = (self._path[-1][2] - self._pose[2] + math.pi) % (2 * math.pi) - math.pi
+        return self._turn_to(self._path[-1][2])
+
+    def _turn_to(self, heading: float) -> float:
+        """The turn (radians) from the robot's heading to `heading`; 0 within `tolerance`."""
+        err = (heading - self._pose[2] + math.pi) % (2 * math.pi) - math.pi
         return 0.0 if abs(err) <= self.tolerance else err
 
     def perceived(self) -> None:
