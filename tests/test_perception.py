@@ -376,3 +376,25 @@ def test_write_matching_report(tmp_path, cache_dir, tiny_run):
     assert "| scene | kind |" in (out / "matching.md").read_text()
     window = summary[(summary["scene"] == "all") & (summary["kind"] == "window")]
     assert window["precision"].iloc[0] >= 0.9
+
+
+def test_classical_planar_verification_is_precise_and_deterministic(tiny_run, adjacent_matches):
+    """The planar pair search (no random draws) keeps as many correct matches as PnP RANSAC
+    on adjacent frames, and gives the same matches on every call."""
+    planar = ClassicalMatcher(geometry="planar", densify=False)
+    pnp = ClassicalMatcher(densify=False)
+    judged = correct = 0
+    for i, j, a, b, _ in adjacent_matches:
+        m = planar.match(a, b)
+        again = planar.match(a, b)
+        np.testing.assert_array_equal(m.pixels_b, again.pixels_b)
+        assert len(m) >= 0.9 * len(pnp.match(a, b))
+        err = reprojection_errors(
+            m, tiny_run.poses[i], tiny_run.poses[j], tiny_run.depth(i), tiny_run.intrinsics
+        )
+        ok = np.isfinite(err)
+        judged += ok.sum()
+        correct += (err[ok] <= 2.0).sum()
+    assert judged > 0 and correct / judged >= 0.95
+    with pytest.raises(ValueError, match="planar_stages"):
+        ClassicalParams(planar_stages=(1, 8))

@@ -8,7 +8,10 @@ Verification ("pnp", the default): matches whose pixel a has sensor depth make a
 PnP with PROSAC sampling and MAGSAC scoring finds the relative pose of b, refined on its
 inliers. A match is kept when it reprojects within `reproj_px` (on the rounded output pixels)
 in every image where it has depth: a -> b with a's depth, and b -> a with b's depth, which also
-rejects matches occluded in one view. "essential" needs no depth (MAGSAC on the essential
+rejects matches occluded in one view. "planar" finds that pose among the turns and horizontal
+moves fixed by pairs of matches with depth in both views (`planar_pose`: the robot's camera
+moves on a plane), which holds at the low inlier ratios of wide baselines; the same check
+follows. "essential" needs no depth (MAGSAC on the essential
 matrix) but only checks the epipolar line; "none" keeps every descriptor match.
 
 Densification: textured pixels of a with sensor depth, away from depth holes, are predicted
@@ -30,6 +33,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from pixelloop_bench.perception.planar_pose import best_planar_pose
 from pixelloop_bench.perception.types import Matches, View
 from pixelloop_bench.sim.camera import Intrinsics
 
@@ -52,11 +56,16 @@ class ClassicalParams:
     orb_fast: int = 10
     ratio: float = 0.95  # Lowe ratio test; loose, the geometric check does the filtering
     mutual: bool = True  # a must be b's nearest neighbour too
-    geometry: str = "pnp"  # "pnp" (needs sensor depth), "essential" or "none"
+    geometry: str = "pnp"  # "pnp" (needs sensor depth), "planar", "essential" or "none"
     pnp_ransac: str = "usac"  # "usac" (PROSAC + MAGSAC), or plain RANSAC: "epnp", "ap3p"
     ransac_iters: int = 300
     ransac_px: float = 1.5  # RANSAC inlier threshold
     reproj_px: float = 1.5  # final check of each match, on the rounded output pixels
+    planar_candidates: int = 120  # "planar": every pair of the most distinctive this many,
+    planar_stages: tuple[int, ...] = (16, 48)  # first among the best 16, then 48, ...
+    planar_enough: int = 30  # ... until a pose has this many inliers
+    planar_height_tol: float = 0.03  # "planar": metres a match may change height, plus ...
+    planar_height_rel: float = 0.02  # ... this share of its depth
     min_inliers: int = 8  # fewer verified keypoint matches: no matches at all
     require_depth: bool = False  # keep only keypoint matches with sensor depth at pixel a
     densify: bool = True
@@ -77,7 +86,7 @@ class ClassicalParams:
     def __post_init__(self) -> None:
         choices = {
             "detector": ("sift", "orb"),
-            "geometry": ("pnp", "essential", "none"),
+            "geometry": ("pnp", "planar", "essential", "none"),
             "pnp_ransac": ("usac", "epnp", "ap3p"),
         }
         for name, allowed in choices.items():
@@ -85,12 +94,21 @@ class ClassicalParams:
                 raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
         if not 0.0 < self.ratio <= 1.0:
             raise ValueError(f"ratio must be in (0, 1], got {self.ratio}")
+        object.__setattr__(self, "planar_stages", tuple(int(k) for k in self.planar_stages))
+        if any(k < 2 for k in self.planar_stages) or self.planar_enough < 0:
+            raise ValueError("need planar_stages >= 2 each and planar_enough >= 0")
         if self.upscale < 1.0:
             raise ValueError(f"upscale must be >= 1, got {self.upscale}")
         for name in ("ransac_px", "reproj_px", "fb_px", "flow_geo_px", "occlusion_rel"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
-        for name in ("max_features", "ransac_iters", "densify_stride", "clahe_tiles"):
+        for name in (
+            "max_features",
+            "ransac_iters",
+            "densify_stride",
+            "clahe_tiles",
+            "planar_candidates",
+        ):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.min_inliers < 6 or self.densify_min_inliers < self.min_inliers:
@@ -187,7 +205,7 @@ class ClassicalMatcher:
         if len(ra) < p.min_inliers:
             return Matches.empty()
         pose = None
-        if p.geometry == "pnp":
+        if p.geometry in ("pnp", "planar"):
             keep, pose = self._verify_pnp(ra, rb, xb, conf, a, b)
         elif p.geometry == "essential":
             keep = _verify_essential(ra, xb, intr, p.ransac_px)
@@ -212,7 +230,8 @@ class ClassicalMatcher:
         a: View,
         b: View,
     ) -> tuple[np.ndarray, RelativePose | None]:
-        """Which matches agree with the relative pose found by PnP, and that pose."""
+        """Which matches agree with the relative pose found by PnP (or, with "planar", by the
+        planar pair search), and that pose."""
         p = self.params
         intr = a.intrinsics
         nothing = np.zeros(len(ra), bool)
@@ -221,14 +240,19 @@ class ClassicalMatcher:
         if has.sum() < p.min_inliers:
             return nothing, None
         obj, img = _lift(ra[has], za[has], intr), xb[has]
-        ok, rvec, tvec, inl = self._pnp_ransac(obj, img, conf[has], intr.K)
+        zb = _sample(b.depth, rb)
+        if p.geometry == "planar":
+            both = has & np.isfinite(zb)
+            obj_b = _lift(rb[both], zb[both], intr)
+            ok, rvec, tvec, inl = self._planar_pose(obj, img, obj_b, both[has], conf[has], intr)
+        else:
+            ok, rvec, tvec, inl = self._pnp_ransac(obj, img, conf[has], intr.K)
         if not ok or inl is None or len(inl) < p.min_inliers:
             return nothing, None
         inl = inl.ravel()
         rvec, tvec = cv2.solvePnPRefineLM(obj[inl], img[inl], intr.K, None, rvec, tvec)
         R = cv2.Rodrigues(rvec)[0]  # noqa: N806
         t = tvec.ravel()
-        zb = _sample(b.depth, rb)
         err_ab = _reproj_error(_lift(ra, za, intr), R, t, rb, intr)
         err_ba = _reproj_error(_lift(rb, zb, intr), R.T, -R.T @ t, ra, intr)
         # checked a -> b where a has depth and b -> a where b has depth (nan error: rejected)
@@ -266,6 +290,38 @@ class ClassicalMatcher:
         usac.loMethod = cv2.LOCAL_OPTIM_INNER_LO
         ok, _, rvec, tvec, inl = cv2.solvePnPRansac(obj[order], img[order], K, None, params=usac)
         return ok, rvec, tvec, None if inl is None else order[inl.ravel()]
+
+    def _planar_pose(
+        self,
+        obj: np.ndarray,
+        img: np.ndarray,
+        obj_b: np.ndarray,
+        both: np.ndarray,
+        conf: np.ndarray,
+        intr: Intrinsics,
+    ) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray | None]:
+        """`_pnp_ransac`'s result from the best planar pair hypothesis (see `planar_pose`):
+        `obj`, `img` the 3D-2D matches, `obj_b` the 3D points in b of those with depth in
+        both views (`both`), tried in order of confidence."""
+        p = self.params
+        order = np.argsort(-conf[both], kind="stable")[: p.planar_candidates]
+        found = best_planar_pose(
+            obj[both][order],
+            obj_b[order],
+            obj,
+            img,
+            intr.K,
+            p.ransac_px,
+            p.planar_height_tol,
+            p.planar_height_rel,
+            tuple(p.planar_stages),
+            p.planar_enough,
+        )
+        if found is None:
+            return False, np.zeros(3), np.zeros(3), None
+        R, t, _ = found  # noqa: N806
+        inl = np.flatnonzero(_reproj_error(obj, R, t, img, intr) <= p.ransac_px)
+        return True, cv2.Rodrigues(R)[0], t.reshape(3, 1), inl
 
     def _densify(
         self, fa: ViewFeatures, fb: ViewFeatures, a: View, b: View, pose: RelativePose
