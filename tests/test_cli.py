@@ -38,8 +38,20 @@ def test_bad_input_exits_2_naming_what_is_wrong(capsys):
     assert "missing.json: cannot read" in capsys.readouterr().out
     assert main(["tables", "no-such-run"]) == 2
     assert "no-such-run/episodes.jsonl: no episode records" in capsys.readouterr().err
+    assert main(["matching", "--set", "geometry"]) == 2
+    assert "--set: expected KEY=VALUE, got 'geometry'" in capsys.readouterr().err
+    assert main(["matching", "--set", "nosuch=1"]) == 2
+    assert "unexpected keyword argument 'nosuch'" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["no-such-command"])
+
+
+def test_key_values_read_yaml_scalars_and_lists():
+    from pixelloop_bench.commands.common import key_values
+
+    got = key_values(["geometry=planar", "ratio=1.0", "mutual=false", "planar_stages=[8, 32]"], "x")
+    assert got == {"geometry": "planar", "ratio": 1.0, "mutual": False, "planar_stages": [8, 32]}
+    assert key_values(None, "x") == {}
 
 
 def test_oracle_runs_only_the_scenes_asked_for_and_tables_all_recorded(cache_dir, tmp_path, capsys):

@@ -23,6 +23,19 @@ def loop_sources(args: argparse.Namespace) -> list[str]:
     return [s.strip() for s in ",".join(args.loops).split(",") if s.strip()]
 
 
+def key_values(items: list[str] | None, option: str) -> dict[str, object]:
+    """`KEY=VALUE` strings as a dict, each value read as YAML (`2.0`, `false`, `[16, 48]`)."""
+    import yaml
+
+    out: dict[str, object] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"{option}: expected KEY=VALUE, got {item!r}")
+        out[key.strip()] = yaml.safe_load(value)
+    return out
+
+
 def benchmark_scenes() -> list[str]:
     from pixelloop_bench.scenes.scene import list_scenes
 

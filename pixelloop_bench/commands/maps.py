@@ -24,8 +24,14 @@ def cmd_loops(args: argparse.Namespace) -> int:
 def cmd_matching(args: argparse.Namespace) -> int:
     """Precision of a matcher against ground-truth reprojection on the benchmark scenes."""
     from pixelloop_bench.perception.precision import write_matching_report
+    from pixelloop_bench.perception.registry import get_matcher
 
     scenes = args.scenes or common.benchmark_scenes()
+    params = common.key_values(args.set, "--set")
+    try:
+        get_matcher(args.matcher, **params)
+    except TypeError as err:  # an unknown keyword: say which settings exist
+        raise ValueError(f"--set: {err}; see the matcher's parameters") from None
     summary = write_matching_report(
         args.run_id,
         scenes,
@@ -34,6 +40,7 @@ def cmd_matching(args: argparse.Namespace) -> int:
         args.depth,
         args.results,
         viewpoint_per_bin=args.viewpoint,
+        matcher_params=params,
     )
     print(summary.to_string(index=False))
     print(f"written to {Path(args.results) / args.run_id}")
@@ -87,6 +94,12 @@ def register(sub) -> None:
         default=0,
         metavar="N",
         help="also N pairs per bin of camera distance x heading difference (the matcher's range)",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="a matcher setting, e.g. --set geometry=planar --set ratio=1.0 (repeatable)",
     )
     p.set_defaults(func=cmd_matching)
 

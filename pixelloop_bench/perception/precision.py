@@ -276,10 +276,13 @@ def write_matching_report(
     returns the summary."""
     summary = matching_table(scenes, sensor, matcher_name, depth_name, **kwargs)
     out = Path(out_root) / run_id
+    settings = kwargs.get("matcher_params") or {}
+    named = ", ".join(f"{k}={v}" for k, v in sorted(settings.items()))
     atomic_write_text(out / "matching.csv", summary.to_csv(index=False))
     header = (
         f"# Matching precision: {matcher_name} matcher, {depth_name} depth, {sensor.tag}\n\n"
-        f"Scenes: {', '.join(scenes)}. Precision = share of matches whose pixel a, lifted with "
+        + (f"Matcher settings: {named} (the others at their defaults).\n\n" if named else "")
+        + f"Scenes: {', '.join(scenes)}. Precision = share of matches whose pixel a, lifted with "
         f"rendered depth and true poses, reprojects within {THRESHOLD_PX:g} px of pixel b "
         "(matches without rendered depth at pixel a are not judged: `no_gt_depth`). Window "
         f"pairs: each frame with its next {kwargs.get('max_gap', 3)} frames; loop pairs: "
