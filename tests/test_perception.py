@@ -369,11 +369,16 @@ def test_write_matching_report(tmp_path, cache_dir, tiny_run):
         stride=30,
         max_gap=1,
         loops_per_scene=2,
+        matcher_params={"ratio": 0.9},
     )
     out = tmp_path / "r1"
     assert sorted(p.name for p in out.iterdir()) == ["matching.csv", "matching.md"]
     assert tiny_run.scene_name in (out / "matching.csv").read_text()
-    assert "| scene | kind |" in (out / "matching.md").read_text()
+    report = (out / "matching.md").read_text()
+    assert "| scene | kind |" in report
+    assert (
+        "Matcher settings: ratio=0.9 (" in report and "every 30th frame with its next 1" in report
+    )
     window = summary[(summary["scene"] == "all") & (summary["kind"] == "window")]
     assert window["precision"].iloc[0] >= 0.9
 
@@ -398,3 +403,19 @@ def test_classical_planar_verification_is_precise_and_deterministic(tiny_run, ad
     assert judged > 0 and correct / judged >= 0.95
     with pytest.raises(ValueError, match="planar_stages"):
         ClassicalParams(planar_stages=(1, 8))
+
+
+def test_descriptor_matches_with_second_neighbours():
+    from pixelloop_bench.perception.classical import _descriptor_matches
+
+    rng = np.random.default_rng(0)
+    db = rng.normal(size=(6, 128)).astype(np.float32)
+    db /= np.linalg.norm(db, axis=1, keepdims=True)
+    da = db[[0, 3]] + 0.5 * db[[1, 4]]  # nearest: 0 and 3; second: 1 and 4
+    da /= np.linalg.norm(da, axis=1, keepdims=True)
+    ia, ib, conf = _descriptor_matches(da, db, 0.95, True)
+    assert ia.tolist() == [0, 1] and ib.tolist() == [0, 3] and (conf > 0).all()
+    ia2, ib2, conf2 = _descriptor_matches(da, db, 0.95, True, second=True)
+    assert ia2.tolist() == [0, 1, 0, 1] and ib2.tolist() == [0, 3, 1, 4]
+    np.testing.assert_array_equal(conf2[:2], conf)
+    assert (conf2[2:] == 0).all()

@@ -41,6 +41,7 @@ def cmd_matching(args: argparse.Namespace) -> int:
         args.results,
         viewpoint_per_bin=args.viewpoint,
         matcher_params=params,
+        stride=args.stride,
     )
     print(summary.to_string(index=False))
     print(f"written to {Path(args.results) / args.run_id}")
@@ -94,6 +95,13 @@ def register(sub) -> None:
         default=0,
         metavar="N",
         help="also N pairs per bin of camera distance x heading difference (the matcher's range)",
+    )
+    p.add_argument(
+        "--stride",
+        type=int,
+        default=1,
+        metavar="N",
+        help="window pairs from every N-th frame only (default: every frame)",
     )
     p.add_argument(
         "--set",

@@ -56,6 +56,8 @@ class ClassicalParams:
     orb_fast: int = 10
     ratio: float = 0.95  # Lowe ratio test; loose, the geometric check does the filtering
     mutual: bool = True  # a must be b's nearest neighbour too
+    second: bool = False  # also each keypoint's second-nearest neighbour (confidence 0): at
+    # wide baselines the right match is often second; only the geometric check can tell
     geometry: str = "pnp"  # "pnp" (needs sensor depth), "planar", "essential" or "none"
     pnp_ransac: str = "usac"  # "usac" (PROSAC + MAGSAC), or plain RANSAC: "epnp", "ap3p"
     ransac_iters: int = 300
@@ -194,7 +196,9 @@ class ClassicalMatcher:
         """Matches from precomputed features; the views give sensor depth and intrinsics."""
         p = self.params
         intr = a.intrinsics
-        ia, ib, conf = _descriptor_matches(fa.descriptors, fb.descriptors, p.ratio, p.mutual)
+        ia, ib, conf = _descriptor_matches(
+            fa.descriptors, fb.descriptors, p.ratio, p.mutual, p.second
+        )
         xa, xb = fa.keypoints[ia], fb.keypoints[ib]
         # output pixels are integers: move pixel b by a's rounding (locally a translation)
         ra = np.round(xa)
@@ -381,10 +385,11 @@ def _unpack_bits(desc: np.ndarray) -> np.ndarray:
 
 
 def _descriptor_matches(
-    da: np.ndarray, db: np.ndarray, ratio: float, mutual: bool
+    da: np.ndarray, db: np.ndarray, ratio: float, mutual: bool, second: bool = False
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Nearest neighbours a -> b that pass the ratio test (and the mutual check): indices into
-    a and b, and the ratio-test margin 1 - d1/d2."""
+    a and b, and the ratio-test margin 1 - d1/d2; with `second`, then every keypoint's
+    second-nearest neighbour, at confidence 0."""
     if len(da) < 2 or len(db) < 2:
         return np.zeros(0, int), np.zeros(0, int), np.zeros(0, np.float32)
     sim = da @ db.T  # a similarity that falls as the descriptor distance grows
@@ -396,7 +401,8 @@ def _descriptor_matches(
     s1 = sim[rows, nn]
     best_in_column = sim.max(axis=0) if mutual else None  # (reducing over rows is fast)
     sim[rows, nn] = -np.inf
-    s2 = sim.max(axis=1)
+    nn2 = np.argmax(sim, axis=1)
+    s2 = sim[rows, nn2]
     if unit:
         d1, d2 = np.sqrt(np.maximum(2.0 - 2.0 * s1, 0.0)), np.sqrt(np.maximum(2.0 - 2.0 * s2, 0.0))
     else:
@@ -405,7 +411,11 @@ def _descriptor_matches(
     keep = r < ratio
     if best_in_column is not None:
         keep &= s1 >= best_in_column[nn]  # a is b's nearest neighbour too
-    return rows[keep], nn[keep], (1.0 - r[keep]).astype(np.float32)
+    ia, ib, conf = rows[keep], nn[keep], (1.0 - r[keep]).astype(np.float32)
+    if second:
+        ia, ib = np.concatenate([ia, rows]), np.concatenate([ib, nn2])
+        conf = np.concatenate([conf, np.zeros(len(rows), np.float32)])
+    return ia, ib, conf
 
 
 def _inside(x: np.ndarray, intr: Intrinsics, margin: float = 0.0) -> np.ndarray:

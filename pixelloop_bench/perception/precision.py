@@ -263,6 +263,10 @@ def markdown_table(df: pd.DataFrame, digits: dict[str, int] | None = None) -> st
     return "\n".join(lines) + "\n"
 
 
+def _every(stride: object) -> str:
+    return "each frame" if stride == 1 else f"every {stride}th frame"
+
+
 def write_matching_report(
     run_id: str,
     scenes: list[str],
@@ -285,7 +289,8 @@ def write_matching_report(
         + f"Scenes: {', '.join(scenes)}. Precision = share of matches whose pixel a, lifted with "
         f"rendered depth and true poses, reprojects within {THRESHOLD_PX:g} px of pixel b "
         "(matches without rendered depth at pixel a are not judged: `no_gt_depth`). Window "
-        f"pairs: each frame with its next {kwargs.get('max_gap', 3)} frames; loop pairs: "
+        f"pairs: {_every(kwargs.get('stride', 1))} with its next "
+        f"{kwargs.get('max_gap', 3)} frames; loop pairs: "
         "revisits far apart along the route; view pairs (with `--viewpoint`): frames at least 5 "
         "apart binned by camera distance and heading difference; `empty_pairs` there is the "
         "share the matcher cannot verify. `ms`: wall time of one `match` call, features "
