@@ -419,3 +419,20 @@ def test_descriptor_matches_with_second_neighbours():
     assert ia2.tolist() == [0, 1, 0, 1] and ib2.tolist() == [0, 3, 1, 4]
     np.testing.assert_array_equal(conf2[:2], conf)
     assert (conf2[2:] == 0).all()
+
+
+def test_settings_added_later_keep_the_cached_maps_keys():
+    """Map keys hash the matcher's settings; a setting marked `keyed_if_set` enters them only
+    when changed, so adding one does not rebuild every cached map. The digest below is the
+    default matcher's description since the benchmark maps were built: if it changes, every
+    cache is rebuilt (mark a new setting with `_later`, or change the digest on purpose)."""
+    import hashlib
+    import json
+
+    from pixelloop_bench.topo.store import describe
+
+    text = json.dumps(describe(ClassicalMatcher()), sort_keys=True, default=str)
+    assert hashlib.sha256(text.encode()).hexdigest()[:16] == "1c4760471fd94e5d"
+    params = describe(ClassicalMatcher(second=True, planar_enough=12))["params"]
+    assert params["second"] is True and params["planar_enough"] == 12
+    assert "planar_stages" not in params

@@ -28,7 +28,7 @@ relative to its limit.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -38,6 +38,11 @@ from pixelloop_bench.perception.types import Matches, View
 from pixelloop_bench.sim.camera import Intrinsics
 
 MIN_Z = 0.05  # metres; a predicted point nearer than this to camera b is not trusted
+
+
+def _later(default: object) -> object:
+    """A setting added after maps were cached: in map keys only when changed (topo.store)."""
+    return field(default=default, metadata={"keyed_if_set": True})
 
 
 @dataclass(frozen=True)
@@ -56,18 +61,22 @@ class ClassicalParams:
     orb_fast: int = 10
     ratio: float = 0.95  # Lowe ratio test; loose, the geometric check does the filtering
     mutual: bool = True  # a must be b's nearest neighbour too
-    second: bool = False  # also each keypoint's second-nearest neighbour (confidence 0): at
-    # wide baselines the right match is often second; only the geometric check can tell
+    # also each keypoint's second-nearest neighbour (confidence 0): at wide baselines the
+    # right match is often second; only the geometric check can tell
+    second: bool = _later(False)
     geometry: str = "pnp"  # "pnp" (needs sensor depth), "planar", "essential" or "none"
     pnp_ransac: str = "usac"  # "usac" (PROSAC + MAGSAC), or plain RANSAC: "epnp", "ap3p"
     ransac_iters: int = 300
     ransac_px: float = 1.5  # RANSAC inlier threshold
     reproj_px: float = 1.5  # final check of each match, on the rounded output pixels
-    planar_candidates: int = 120  # "planar": every pair of the most distinctive this many,
-    planar_stages: tuple[int, ...] = (16, 48)  # first among the best 16, then 48, ...
-    planar_enough: int = 30  # ... until a pose has this many inliers
-    planar_height_tol: float = 0.03  # "planar": metres a match may change height, plus ...
-    planar_height_rel: float = 0.02  # ... this share of its depth
+    # "planar": every pair of the most distinctive `planar_candidates` matches, first among
+    # the best 16, then 48, ... until a pose has `planar_enough` inliers; a match may change
+    # height by `planar_height_tol` metres plus `planar_height_rel` of its depth
+    planar_candidates: int = _later(120)
+    planar_stages: tuple[int, ...] = _later((16, 48))
+    planar_enough: int = _later(30)
+    planar_height_tol: float = _later(0.03)
+    planar_height_rel: float = _later(0.02)
     min_inliers: int = 8  # fewer verified keypoint matches: no matches at all
     require_depth: bool = False  # keep only keypoint matches with sensor depth at pixel a
     densify: bool = True

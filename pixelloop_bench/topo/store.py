@@ -38,7 +38,14 @@ def describe(obj: object) -> dict:
     """Name and parameters of a matcher or depth model, for cache keys and table titles."""
     params = getattr(obj, "params", None)
     if dataclasses.is_dataclass(params) and not isinstance(params, type):
-        params = dataclasses.asdict(params)
+        # a setting added after maps were cached (metadata `keyed_if_set`) enters the key
+        # only when it differs from its default: the maps it cannot change keep their keys
+        later = {
+            f.name
+            for f in dataclasses.fields(params)
+            if f.metadata.get("keyed_if_set") and getattr(params, f.name) == f.default
+        }
+        params = {k: v for k, v in dataclasses.asdict(params).items() if k not in later}
     elif params is None:
         params = {"repr": repr(obj)} if type(obj).__repr__ is not object.__repr__ else {}
     return {"name": getattr(obj, "name", type(obj).__name__), "params": params}
