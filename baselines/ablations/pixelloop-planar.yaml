@@ -1,7 +1,7 @@
 # Variant: the default PixelLoop agent whose live matcher verifies by the planar pair search
 # (the robot's camera moves on a plane: every pair of the best 120 candidates fixes a pose,
 # no random draws) over all nearest-neighbour matches (no ratio test, no mutual check).
-# Matcher reach on the tuning scenes, views 1-1.5 m apart within 20 degrees: 65 % of pairs
+# Matcher reach on the tuning scenes, views 1-1.5 m apart within 20 degrees: 66 % of pairs
 # verified against 46 % with PnP RANSAC, precision 0.98 both. The map is built as before.
 name: PixelLoop-planar
 agent: pixelloop
