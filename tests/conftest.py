@@ -8,7 +8,9 @@ from pathlib import Path
 
 import pytest
 
+from pixelloop_bench.mapping.maprun import MapRun, load_map_run
 from pixelloop_bench.scenes.scene import Scene, load_scene
+from pixelloop_bench.sim.camera import SensorSettings
 
 
 @pytest.fixture(scope="session")
@@ -25,3 +27,9 @@ def tiny_scene(cache_dir) -> Scene:
 @pytest.fixture(scope="session")
 def bench_scene(cache_dir) -> Scene:
     return load_scene("bench_0", cache_dir)
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tiny_scene, cache_dir) -> MapRun:
+    """The tiny scene's mapping run at the default 160 x 120 sensor."""
+    return load_map_run(tiny_scene, SensorSettings(), cache_dir=cache_dir)

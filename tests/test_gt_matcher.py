@@ -5,11 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pixelloop_bench.mapping.maprun import load_map_run
 from pixelloop_bench.perception.gt_matcher import GTMatcher, farthest_point_sample
 from pixelloop_bench.perception.types import View
 from pixelloop_bench.perception.views import map_view
-from pixelloop_bench.sim.camera import Intrinsics, SensorSettings, backproject, project, transform
+from pixelloop_bench.sim.camera import Intrinsics, backproject, project, transform
 
 
 def _identity(depth, frame_id):
@@ -17,11 +16,6 @@ def _identity(depth, frame_id):
 
 
 _identity.name = "gt"
-
-
-@pytest.fixture(scope="module")
-def tiny_run(tiny_scene, cache_dir):
-    return load_map_run(tiny_scene, SensorSettings(160, 120), cache_dir=cache_dir)
 
 
 def _views(run, i, j):

@@ -33,11 +33,21 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from pixelloop_bench.perception.descriptor_matching import (
+    nearest_matches,
+    root_sift,
+    unpack_bits,
+)
+from pixelloop_bench.perception.pixel_geometry import (
+    MIN_Z,
+    inside,
+    lift,
+    reprojection_error,
+    sample_depth,
+)
 from pixelloop_bench.perception.planar_pose import best_planar_pose
 from pixelloop_bench.perception.types import Matches, View
 from pixelloop_bench.sim.camera import Intrinsics
-
-MIN_Z = 0.05  # metres; a predicted point nearer than this to camera b is not trusted
 
 
 def _later(default: object) -> object:
@@ -193,7 +203,7 @@ class ClassicalMatcher:
             desc = np.zeros((0, 128 if self.params.detector == "sift" else 256), np.float32)
         else:
             pts = (np.array([k.pt for k in kps]) + 0.5) / scale - 0.5  # resize aligns centres
-            desc = _root_sift(desc) if self.params.detector == "sift" else _unpack_bits(desc)
+            desc = root_sift(desc) if self.params.detector == "sift" else unpack_bits(desc)
         texture = cv2.cornerMinEigenVal(grey.astype(np.float32) / 255.0, 3, 3)
         return ViewFeatures(pts, desc, grey, texture)
 
@@ -205,15 +215,13 @@ class ClassicalMatcher:
         """Matches from precomputed features; the views give sensor depth and intrinsics."""
         p = self.params
         intr = a.intrinsics
-        ia, ib, conf = _descriptor_matches(
-            fa.descriptors, fb.descriptors, p.ratio, p.mutual, p.second
-        )
+        ia, ib, conf = nearest_matches(fa.descriptors, fb.descriptors, p.ratio, p.mutual, p.second)
         xa, xb = fa.keypoints[ia], fb.keypoints[ib]
         # output pixels are integers: move pixel b by a's rounding (locally a translation)
         ra = np.round(xa)
         xb = xb + (ra - xa)
         rb = np.round(xb)
-        ok = _inside(ra, intr) & _inside(rb, intr)
+        ok = inside(ra, intr) & inside(rb, intr)
         ra, rb, xb, conf = ra[ok], rb[ok], xb[ok], conf[ok]
         if len(ra) < p.min_inliers:
             return Matches.empty()
@@ -225,7 +233,7 @@ class ClassicalMatcher:
         else:
             keep = np.ones(len(ra), bool)
         if p.require_depth:
-            keep &= np.isfinite(_sample(a.depth, ra))
+            keep &= np.isfinite(sample_depth(a.depth, ra))
         if keep.sum() < p.min_inliers:
             return Matches.empty()
         parts = [(ra[keep].astype(np.int32), rb[keep].astype(np.int32), conf[keep])]
@@ -248,15 +256,15 @@ class ClassicalMatcher:
         p = self.params
         intr = a.intrinsics
         nothing = np.zeros(len(ra), bool)
-        za = _sample(a.depth, ra)
+        za = sample_depth(a.depth, ra)
         has = np.isfinite(za)
         if has.sum() < p.min_inliers:
             return nothing, None
-        obj, img = _lift(ra[has], za[has], intr), xb[has]
-        zb = _sample(b.depth, rb)
+        obj, img = lift(ra[has], za[has], intr), xb[has]
+        zb = sample_depth(b.depth, rb)
         if p.geometry == "planar":
             both = has & np.isfinite(zb)
-            obj_b = _lift(rb[both], zb[both], intr)
+            obj_b = lift(rb[both], zb[both], intr)
             ok, rvec, tvec, inl = self._planar_pose(obj, img, obj_b, both[has], conf[has], intr)
         else:
             ok, rvec, tvec, inl = self._pnp_ransac(obj, img, conf[has], intr.K)
@@ -266,8 +274,8 @@ class ClassicalMatcher:
         rvec, tvec = cv2.solvePnPRefineLM(obj[inl], img[inl], intr.K, None, rvec, tvec)
         R = cv2.Rodrigues(rvec)[0]  # noqa: N806
         t = tvec.ravel()
-        err_ab = _reproj_error(_lift(ra, za, intr), R, t, rb, intr)
-        err_ba = _reproj_error(_lift(rb, zb, intr), R.T, -R.T @ t, ra, intr)
+        err_ab = reprojection_error(lift(ra, za, intr), R, t, rb, intr)
+        err_ba = reprojection_error(lift(rb, zb, intr), R.T, -R.T @ t, ra, intr)
         # checked a -> b where a has depth and b -> a where b has depth (nan error: rejected)
         has_b = np.isfinite(zb)
         keep = (has | has_b) & (~has | (err_ab <= p.reproj_px)) & (~has_b | (err_ba <= p.reproj_px))
@@ -333,7 +341,7 @@ class ClassicalMatcher:
         if found is None:
             return False, np.zeros(3), np.zeros(3), None
         R, t, _ = found  # noqa: N806
-        inl = np.flatnonzero(_reproj_error(obj, R, t, img, intr) <= p.ransac_px)
+        inl = np.flatnonzero(reprojection_error(obj, R, t, img, intr) <= p.ransac_px)
         return True, cv2.Rodrigues(R)[0], t.reshape(3, 1), inl
 
     def _densify(
@@ -352,12 +360,12 @@ class ClassicalMatcher:
             best = np.argsort(-fa.texture[vs, us], kind="stable")[: p.densify_max_points]
             vs, us = vs[best], us[best]
         pa = np.stack([us, vs], axis=1).astype(np.float64)
-        q = _lift(pa, a.depth[vs, us].astype(np.float64), intr) @ pose.R.T + pose.t
+        q = lift(pa, a.depth[vs, us].astype(np.float64), intr) @ pose.R.T + pose.t
         zpred = q[:, 2]
         with np.errstate(divide="ignore", invalid="ignore"):
             pred = np.stack([intr.fx * q[:, 0] / zpred, intr.fy * q[:, 1] / zpred], 1)
         pred += (intr.cx, intr.cy)
-        m = (zpred > MIN_Z) & _inside(pred, intr, margin=1.0)
+        m = (zpred > MIN_Z) & inside(pred, intr, margin=1.0)
         pa, pred, zpred = pa[m], pred[m], zpred[m]
         if len(pa) == 0:
             return np.zeros((0, 2), np.int32), np.zeros((0, 2), np.int32), np.zeros(0, np.float32)
@@ -373,97 +381,13 @@ class ClassicalMatcher:
         fb_err = np.linalg.norm(back.reshape(-1, 2) - pa, axis=1)
         rb = np.round(p1.reshape(-1, 2).astype(np.float64))
         geo_err = np.linalg.norm(rb - pred, axis=1)
-        good = (st1.ravel() == 1) & (st2.ravel() == 1) & _inside(rb, intr)
+        good = (st1.ravel() == 1) & (st2.ravel() == 1) & inside(rb, intr)
         good &= (fb_err <= p.fb_px) & (geo_err <= p.flow_geo_px)
-        zb = _sample(b.depth, np.where(good[:, None], rb, 0.0))
+        zb = sample_depth(b.depth, np.where(good[:, None], rb, 0.0))
         good &= np.abs(zb - zpred) <= p.occlusion_rel * zpred  # nan (no depth in b): False
         e = np.maximum(fb_err / p.fb_px, geo_err / p.flow_geo_px)
         conf = p.densify_confidence * np.clip(1.0 - e, 0.0, 1.0)
         return pa[good].astype(np.int32), rb[good].astype(np.int32), conf[good].astype(np.float32)
-
-
-def _root_sift(desc: np.ndarray) -> np.ndarray:
-    """RootSIFT: L1-normalise and take the square root; the result has unit L2 norm."""
-    d = desc.astype(np.float32)
-    d /= np.maximum(d.sum(axis=1, keepdims=True), 1e-12)
-    return np.sqrt(d)
-
-
-def _unpack_bits(desc: np.ndarray) -> np.ndarray:
-    return np.unpackbits(desc, axis=1).astype(np.float32)
-
-
-def _descriptor_matches(
-    da: np.ndarray, db: np.ndarray, ratio: float, mutual: bool, second: bool = False
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Nearest neighbours a -> b that pass the ratio test (and the mutual check): indices into
-    a and b, and the ratio-test margin 1 - d1/d2; with `second`, then every keypoint's
-    second-nearest neighbour, at confidence 0."""
-    if len(da) < 2 or len(db) < 2:
-        return np.zeros(0, int), np.zeros(0, int), np.zeros(0, np.float32)
-    sim = da @ db.T  # a similarity that falls as the descriptor distance grows
-    unit = da.shape[1] == 128  # unit RootSIFT vectors: squared distance = 2 - 2 cos
-    if not unit:  # 0/1 bits: minus the Hamming distance
-        sim = 2.0 * sim - da.sum(1)[:, None] - db.sum(1)[None]
-    rows = np.arange(len(da))
-    nn = np.argmax(sim, axis=1)
-    s1 = sim[rows, nn]
-    best_in_column = sim.max(axis=0) if mutual else None  # (reducing over rows is fast)
-    sim[rows, nn] = -np.inf
-    nn2 = np.argmax(sim, axis=1)
-    s2 = sim[rows, nn2]
-    if unit:
-        d1, d2 = np.sqrt(np.maximum(2.0 - 2.0 * s1, 0.0)), np.sqrt(np.maximum(2.0 - 2.0 * s2, 0.0))
-    else:
-        d1, d2 = -s1, -s2
-    r = d1 / np.maximum(d2, 1e-12)
-    keep = r < ratio
-    if best_in_column is not None:
-        keep &= s1 >= best_in_column[nn]  # a is b's nearest neighbour too
-    ia, ib, conf = rows[keep], nn[keep], (1.0 - r[keep]).astype(np.float32)
-    if second:
-        ia, ib = np.concatenate([ia, rows]), np.concatenate([ib, nn2])
-        conf = np.concatenate([conf, np.zeros(len(rows), np.float32)])
-    return ia, ib, conf
-
-
-def _inside(x: np.ndarray, intr: Intrinsics, margin: float = 0.0) -> np.ndarray:
-    with np.errstate(invalid="ignore"):
-        return (
-            (x[:, 0] >= margin)
-            & (x[:, 0] <= intr.width - 1 - margin)
-            & (x[:, 1] >= margin)
-            & (x[:, 1] <= intr.height - 1 - margin)
-        )
-
-
-def _sample(depth: np.ndarray, px: np.ndarray) -> np.ndarray:
-    """Depth at integer pixels inside the image; nan where there is no return."""
-    z = depth[px[:, 1].astype(int), px[:, 0].astype(int)].astype(np.float64)
-    return np.where(z > 0, z, np.nan)
-
-
-def _lift(px: np.ndarray, z: np.ndarray, intr: Intrinsics) -> np.ndarray:
-    """(N, 3) camera-frame points of pixels at z-depth z."""
-    return np.stack(
-        [(px[:, 0] - intr.cx) / intr.fx * z, (px[:, 1] - intr.cy) / intr.fy * z, z], axis=1
-    )
-
-
-def _reproj_error(
-    pts: np.ndarray,
-    R: np.ndarray,  # noqa: N803
-    t: np.ndarray,
-    px: np.ndarray,
-    intr: Intrinsics,
-) -> np.ndarray:
-    """Distance from the projection of R pts + t to px; nan for invalid or non-visible points."""
-    q = pts @ R.T + t
-    with np.errstate(divide="ignore", invalid="ignore"):
-        z = np.where(q[:, 2] > MIN_Z, q[:, 2], np.nan)
-        return np.hypot(
-            intr.fx * q[:, 0] / z + intr.cx - px[:, 0], intr.fy * q[:, 1] / z + intr.cy - px[:, 1]
-        )
 
 
 def _verify_essential(xa: np.ndarray, xb: np.ndarray, intr: Intrinsics, px: float) -> np.ndarray:
