@@ -188,6 +188,27 @@ def test_controller_drives_to_a_given_target_without_costs():
     assert np.allclose(debug["waypoints"][-1], [1.0, -0.3])
 
 
+def test_a_target_behind_a_door_edge_is_driven_to_around_the_edge():
+    """A panel 2 m ahead hides a target 2.4 m ahead: the straight line runs into the panel, the
+    way over free floor passes its edge."""
+    xs, ys = np.meshgrid(np.arange(0.0, 6.0, 0.01), np.arange(-3.0, 3.0, 0.01))
+    floor = np.stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)], axis=1)
+    py, pz = np.meshgrid(np.arange(-1.0, 0.2, 0.01), np.arange(0.0, 2.0, 0.01))
+    panel = np.stack([np.full(py.size, 2.0), py.ravel(), pz.ravel()], axis=1)
+    depth = render_depth(np.concatenate([floor, panel]), camera_pose(0.0, 0.0, 0.0, 0.9))
+    seen, target = np.zeros((120, 160)), np.array([2.4, 0.0])  # floor seen, costs unused
+    waypoints = {}
+    for via_floor in (False, True):
+        ctl = WaypointController()
+        _, debug = ctl.act(seen, depth, INTR, np.zeros(3), target, via_floor=via_floor)
+        waypoints[via_floor] = debug["waypoints"][-1]
+        grid = ObstacleGrid(debug["obstacles"])
+    assert np.allclose(waypoints[False], target)
+    assert not free_segments(grid, waypoints[False][None], safety=0.15, leave=0.25)[0]
+    assert free_segments(grid, waypoints[True][None], safety=0.15, leave=0.25)[0]
+    assert waypoints[True][1] > 0.2 and np.linalg.norm(waypoints[True] - target) < 1.0
+
+
 def test_memory_keeps_blocked_points_as_obstacles_for_its_horizon():
     mem = FloorMemory(horizon=3)
     mem.block(np.array([[0.3, 0.0]]))  # nothing seen yet

@@ -69,6 +69,7 @@ def test_nav_table_rows_and_shortcut_block(tmp_path):
     text = (tmp_path / "nav.md").read_text()
     ours, paper = text.split("## Reference")
     assert "68.5" in paper and "68.5" not in ours  # the paper's numbers stay in their block
+    assert "| GNM-Adapted | SeqVLAD + UFM | 32.9 |" in paper and "ObjectReact" in paper
     assert "Shortcut episodes" in ours and "(detour ratio >= 2, 1 episodes)" in ours
     # SR of 1 in 2 with its Wilson interval; the gain over no loops, signed
     assert "| 50.0 | 9.5-90.5 |" in ours and "| +0.0 |" in ours

@@ -72,14 +72,24 @@ class WaypointController:
         intr: Intrinsics,
         odometry: np.ndarray,
         target: np.ndarray | None = None,
+        via_floor: bool = False,
     ) -> tuple[np.ndarray, dict]:
         """The action for this step and what led to it (for pictures and debugging). A
         robot-frame `target` (x forward, y left), if given, is driven to instead of the
-        lowest cost (retracing the robot's path)."""
+        lowest cost: in a straight line (retracing the robot's path), or with `via_floor`
+        towards the floor point nearest the target that a straight free path reaches (a
+        target past a door frame's edge), straight on where there is none; the floor points
+        are those the memory holds, so the costmap must be finite where floor was seen."""
         debug = self.observe(costmap, depth, intr, odometry)
         obstacles = debug["obstacles"]
         if target is not None:
-            wps = self._line_to(np.asarray(target, np.float64))
+            target = np.asarray(target, np.float64)
+            wps = None
+            if via_floor:
+                floor, _ = self.memory.floor()
+                gap = np.linalg.norm(floor - target[None, :], axis=1)
+                wps = self.waypoints(floor, gap, ObstacleGrid(obstacles))
+            wps = self._line_to(target) if wps is None else wps
             mode = "retrace"
         else:
             floor, cost = self.memory.floor()

@@ -48,11 +48,12 @@ class CostmapDriver:
         intr: Intrinsics,
         odometry: np.ndarray,
         target: np.ndarray | None = None,
+        via_floor: bool = False,
     ) -> tuple[np.ndarray, dict]:
-        """(forward, turn) for this step and what led to it (`target`: see
+        """(forward, turn) for this step and what led to it (`target`, `via_floor`: see
         `WaypointController.act`)."""
         self.recovery.observe(odometry, self._last_forward)
-        action, debug = self.controller.act(costmap, depth, intr, odometry, target)
+        action, debug = self.controller.act(costmap, depth, intr, odometry, target, via_floor)
         if self.recovery.active() or self.recovery.stuck():
             if not self.recovery.active():
                 self.recovery.start(debug["obstacles"])

@@ -15,6 +15,7 @@ AGENTS: dict[str, str] = {
     "oracle": "pixelloop_bench.agents.oracle:OracleAgent",
     "costmap-oracle": "pixelloop_bench.agents.costmap_oracle:CostmapOracleAgent",
     "pixelloop": "pixelloop_bench.agents.pixelloop:PixelLoopAgent",
+    "image-graph": "pixelloop_bench.agents.image_graph_agent:ImageGraphAgent",
 }
 
 

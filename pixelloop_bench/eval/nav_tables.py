@@ -17,11 +17,21 @@ from pixelloop_bench.eval.maps import loop_label
 from pixelloop_bench.io import atomic_write_text
 
 COLUMNS = ("SR", "SPL-S", "SPL-A", "SSPL", "SoftSPL")
-# Paper Table II, PixelLoop on HM3D (MASt3R matches, estimated depth): reference only.
-PAPER_PIXELLOOP = (
-    ("GT-Covisibility", 54.79, 91.70, 50.25, 58.39),
-    ("None", 35.62, 80.45, 28.65, 40.70),
-    ("SeqVLAD + UFM", 68.49, 91.15, 62.43, 73.97),
+# Paper Table II on HM3D (PixelLoop: MASt3R matches, estimated depth; the others in their
+# published configurations, GNM with a learnt HM3D controller): reference only.
+PAPER_TABLE_II = (
+    ("PixelLoop", "GT-Covisibility", 54.79, 91.70, 50.25, 58.39),
+    ("PixelLoop", "None", 35.62, 80.45, 28.65, 40.70),
+    ("PixelLoop", "SeqVLAD + UFM", 68.49, 91.15, 62.43, 73.97),
+    ("GNM", "GT-Covisibility", 24.66, 70.50, 17.38, 18.40),
+    ("GNM", "None", 20.55, 64.80, 13.32, 15.95),
+    ("GNM", "SeqVLAD + UFM", 27.40, 76.97, 21.09, 22.44),
+    ("GNM-Adapted", "GT-Covisibility", 32.88, 83.56, 27.47, 28.01),
+    ("GNM-Adapted", "None", 17.81, 75.28, 13.41, 16.95),
+    ("GNM-Adapted", "SeqVLAD + UFM", 32.88, 83.97, 27.61, 28.56),
+    ("ObjectReact", "GT-Covisibility", 63.01, 65.21, 41.09, 65.91),
+    ("ObjectReact", "None", 58.90, 63.21, 37.23, 38.77),
+    ("ObjectReact", "SeqVLAD + UFM", 67.12, 69.37, 46.82, 68.35),
 )
 GROUP = ("agent", "loop_source", "matcher", "depth", "localization", "privileged", "seed")
 
@@ -266,7 +276,9 @@ def write_nav_tables(records: list[dict], out_dir: str | Path, title: str) -> pd
     )
     atomic_write_text(out / "nav_gains.csv", gains.to_csv(index=False, float_format="%.2f"))
     n_short = sum(bool(r["shortcut"]) for r in {r["episode"]: r for r in records}.values())
-    paper = pd.DataFrame(PAPER_PIXELLOOP, columns=["loops", "SR", "SPL-S", "SPL-A", "SSPL"])
+    paper = pd.DataFrame(
+        PAPER_TABLE_II, columns=["system", "loops", "SR", "SPL-S", "SPL-A", "SSPL"]
+    )
     text = [
         f"# Navigation ({title})",
         "",
@@ -301,10 +313,13 @@ def write_nav_tables(records: list[dict], out_dir: str | Path, title: str) -> pd
         "## Speed (one worker process per core; all stages of every step)",
         "",
         _markdown(speed_table(records)),
-        "## Reference: the paper's Table II, PixelLoop on HM3D (not our numbers)",
+        "## Reference: the paper's Table II on HM3D (not our numbers)",
         "",
-        "MASt3R matches and estimated depth on HM3D scenes, 73 episodes; quoted for "
-        "comparison only, never mixed with the rows above.",
+        "HM3D scenes, 73 episodes: PixelLoop with MASt3R matches and estimated depth, GNM "
+        "and GNM-Adapted with a learnt HM3D controller, ObjectReact in its published "
+        "configuration. Our image-graph agent is GNM-Adapted's planning with classical "
+        "perception and control, not its network. Quoted for comparison only, never mixed "
+        "with the rows above.",
         "",
         _markdown(paper),
     ]
