@@ -163,10 +163,10 @@ def smoke():
     return load_protocol(ROOT / "episodes" / "smoke.json")
 
 
-def _run(smoke, cache_dir, episode_id: str, loops: str, **options) -> dict:
-    spec = load_agent_spec(ROOT / "baselines" / "pixelloop.yaml").with_options(
-        loop_source=loops, **options
-    )
+def _run(
+    smoke, cache_dir, episode_id: str, loops: str, baseline: str = "pixelloop.yaml", **options
+) -> dict:
+    spec = load_agent_spec(ROOT / "baselines" / baseline).with_options(loop_source=loops, **options)
     runner = EpisodeRunner(spec, smoke, cache_dir)
     try:
         return runner(next(e for e in smoke.episodes if e.id == episode_id))
@@ -204,6 +204,21 @@ def test_loops_shorten_a_shortcut_episode(smoke, cache_dir):
     assert with_loops["success"]
     assert with_loops["steps"] < without["steps"]
     assert with_loops["agent_stats"]["localized"] > 0.6 * with_loops["agent_stats"]["perceived"]
+
+
+def test_image_graph_takes_the_loop_shortcut(smoke, cache_dir):
+    """The GNM-style image graph on the same shortcut episode: with the oracle's loops its
+    plan hops across the loop and the robot arrives in fewer steps, over a shorter path, than
+    along the map run without loops (the whole route back to the goal frame)."""
+    episode = "tiny_corridor-g1-s0"
+    with_loops = _run(smoke, cache_dir, episode, "gt-covisibility", "image-graph.yaml")
+    without = _run(smoke, cache_dir, episode, "none", "image-graph.yaml")
+    assert with_loops["error"] is None and without["error"] is None
+    assert with_loops["success"] and without["success"]
+    assert with_loops["steps"] < 0.75 * without["steps"]
+    assert with_loops["p"] < 0.75 * without["p"]
+    stats = with_loops["agent_stats"]
+    assert stats["localized"] > 0.8 * stats["perceived"]
 
 
 def test_gt_perception_gets_the_live_pose_and_rendered_depth(smoke, cache_dir):
