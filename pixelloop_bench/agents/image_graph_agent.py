@@ -33,11 +33,11 @@ import numpy as np
 from pixelloop_bench.agents.backtrack import Backtracker
 from pixelloop_bench.agents.base import AgentContext
 from pixelloop_bench.agents.driving import CostmapDriver
+from pixelloop_bench.agents.live_matchers import live_matchers
 from pixelloop_bench.agents.localization import Candidate, LocalizerConfig, VisualLocalizer
 from pixelloop_bench.agents.odometry_frame import integrate, to_robot
 from pixelloop_bench.agents.route_reversal import MapOdometry, planar_ransac
 from pixelloop_bench.perception.pixel_geometry import lift, sample_depth
-from pixelloop_bench.perception.stages import two_stage
 from pixelloop_bench.perception.types import View
 from pixelloop_bench.protocol.schema import Episode
 from pixelloop_bench.topo.image_graph import ImagePlan, image_graph, plan_to
@@ -100,9 +100,6 @@ class ImageGraphAgent:
         self.timings: dict[str, float] = {}
 
     def reset(self, episode: Episode, context: AgentContext) -> None:
-        from pixelloop_bench.agents.pixelloop import _params_of
-        from pixelloop_bench.perception.registry import get_matcher
-
         navmap = context.extras.get("navmap")
         if navmap is None:
             raise ValueError("the image-graph agent needs a map: context.extras['navmap']")
@@ -114,13 +111,7 @@ class ImageGraphAgent:
                 f"{navmap.matcher_name!r}"
             )
         self.ctx, self.navmap, self.episode = context, navmap, episode
-        known = _params_of(navmap)
-        params = {k: v for k, v in self.live_matcher.items() if k in known}
-        params = {**params, "densify": False} if "densify" in known else params
-        key = f"live-matcher/{navmap.matcher_name}/sparse/{sorted(params.items())}"
-        if key not in navmap.shared:
-            navmap.shared[key] = two_stage(get_matcher(navmap.matcher_name, **params))
-        self.matcher = navmap.shared[key]
+        self.matcher, _ = live_matchers(navmap, self.live_matcher)
         self.localizer = VisualLocalizer(navmap, self.matcher, self.localizer_config)
         self.odometry = MapOdometry(navmap)
         graph_key = f"image-graph/{navmap.loop_source}"

@@ -29,6 +29,7 @@ import numpy as np
 from pixelloop_bench.agents.backtrack import Backtracker
 from pixelloop_bench.agents.base import AgentContext
 from pixelloop_bench.agents.driving import CostmapDriver
+from pixelloop_bench.agents.live_matchers import live_matchers
 from pixelloop_bench.agents.localization import (
     Candidate,
     LocalizerConfig,
@@ -37,7 +38,6 @@ from pixelloop_bench.agents.localization import (
 )
 from pixelloop_bench.agents.look_around import LookAround, cost_rise
 from pixelloop_bench.agents.route_reversal import MapOdometry, RouteReversal
-from pixelloop_bench.perception.stages import two_stage
 from pixelloop_bench.perception.types import View
 from pixelloop_bench.protocol.schema import Episode
 from pixelloop_bench.topo.plan import query_costmap
@@ -51,19 +51,6 @@ def reference_score(costs: np.ndarray, share: float = 0.15) -> float:
     if len(costs) == 0:
         return float("inf")
     return float(np.median(costs[: max(1, int(np.ceil(share * len(costs))))]))
-
-
-def _params_of(navmap) -> set[str]:
-    """Parameter names of the map's matcher kind (to know whether it can densify)."""
-    from dataclasses import fields
-
-    from pixelloop_bench.perception.registry import get_matcher
-
-    params = getattr(get_matcher(navmap.matcher_name), "params", None)
-    try:
-        return {f.name for f in fields(params)}
-    except TypeError:
-        return set()
 
 
 class PixelLoopAgent:
@@ -105,25 +92,13 @@ class PixelLoopAgent:
         self.timings: dict[str, float] = {}
 
     def reset(self, episode: Episode, context: AgentContext) -> None:
-        from pixelloop_bench.perception.registry import get_matcher
-
         navmap = context.extras.get("navmap")
         if navmap is None:
             raise ValueError("the PixelLoop agent needs a map: context.extras['navmap']")
         self.ctx, self.navmap, self.episode = context, navmap, episode
-        shared = navmap.shared
         # candidates are verified with sparse matches; the chosen reference is matched again
         # with densification (when the matcher has it) for a richer live costmap
-        # live_matcher settings tune one backend (e.g. the classical matcher's max_features):
-        # only those the map's matcher has apply
-        known = _params_of(navmap)
-        params = {k: v for k, v in self.live_matcher.items() if k in known}
-        sparse = {**params, "densify": False} if "densify" in known else params
-        for name, p in (("sparse", sparse), ("dense", params)):
-            key = f"live-matcher/{navmap.matcher_name}/{name}/{sorted(p.items())}"
-            if key not in shared:
-                shared[key] = two_stage(get_matcher(navmap.matcher_name, **p))
-            setattr(self, f"_{name}_matcher", shared[key])
+        self._sparse_matcher, self._dense_matcher = live_matchers(navmap, self.live_matcher)
         self.matcher = self._sparse_matcher
         self._ground_truth = navmap.ground_truth
         if self._ground_truth and (
