@@ -221,10 +221,12 @@ def test_image_graph_takes_the_loop_shortcut(smoke, cache_dir):
     assert stats["localized"] > 0.8 * stats["perceived"]
 
 
-def test_gt_perception_gets_the_live_pose_and_rendered_depth(smoke, cache_dir):
+@pytest.mark.parametrize("baseline", ["pixelloop.yaml", "image-graph.yaml"])
+def test_gt_perception_gets_the_live_pose_and_rendered_depth(smoke, cache_dir, baseline):
     """The upper-bound backend (gt matcher, gt depth) matches the live image with its true
-    pose and rendered depth, so it stays localized and reaches the shortcut goal."""
-    rec = _run(smoke, cache_dir, "tiny_corridor-g1-s0", "gt-covisibility", matcher="gt", depth="gt")
+    pose and rendered depth, so either agent stays localized and reaches the shortcut goal."""
+    episode = "tiny_corridor-g1-s0"
+    rec = _run(smoke, cache_dir, episode, "gt-covisibility", baseline, matcher="gt", depth="gt")
     assert rec["error"] is None and rec["matcher"] == "gt"
     assert rec["success"]
     assert rec["agent_stats"]["localized"] > 0.75 * rec["agent_stats"]["perceived"]

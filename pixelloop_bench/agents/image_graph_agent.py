@@ -5,7 +5,8 @@ few hops ahead on the plan that the robot drives towards.
 GNM predicts the temporal distance to a sub-goal image and waypoints towards it with a learnt
 network; no pretrained network can be loaded here, so both are classical and named for it:
 - localization is the PixelLoop agent's (`agents/localization.py`: global descriptor, then a
-  window of frames around the last node plus its loop partners, matches verified); among the
+  window of frames around the last node plus its loop partners, matches verified; the oracle
+  localization and the ground-truth matcher are the same named options as there); among the
   verified frames the node is the one fewest hops from the goal (then the most matches);
 - the sub-goal is `lookahead` hops ahead of the node along the plan (the sliding window);
 - the waypoint is the sub-goal camera's position seen from the live camera: a planar rigid
@@ -34,7 +35,12 @@ from pixelloop_bench.agents.backtrack import Backtracker
 from pixelloop_bench.agents.base import AgentContext
 from pixelloop_bench.agents.driving import CostmapDriver
 from pixelloop_bench.agents.live_matchers import live_matchers
-from pixelloop_bench.agents.localization import Candidate, LocalizerConfig, VisualLocalizer
+from pixelloop_bench.agents.localization import (
+    Candidate,
+    LocalizerConfig,
+    OracleLocalizer,
+    VisualLocalizer,
+)
 from pixelloop_bench.agents.odometry_frame import integrate, to_robot
 from pixelloop_bench.agents.route_reversal import MapOdometry, planar_ransac
 from pixelloop_bench.perception.pixel_geometry import lift, sample_depth
@@ -103,16 +109,22 @@ class ImageGraphAgent:
         navmap = context.extras.get("navmap")
         if navmap is None:
             raise ValueError("the image-graph agent needs a map: context.extras['navmap']")
-        if context.extras.get("localization", "visual") != "visual":
-            raise ValueError("the image-graph agent localizes visually only")
-        if navmap.ground_truth:
+        privileged = context.privileged
+        if navmap.ground_truth and (privileged is None or privileged.camera_pose is None):
             raise ValueError(
-                f"the image-graph agent does not support the ground-truth matcher "
-                f"{navmap.matcher_name!r}"
+                f"matcher {navmap.matcher_name!r} uses ground truth: it needs the live camera "
+                "pose and rendered depth (context.privileged)"
             )
         self.ctx, self.navmap, self.episode = context, navmap, episode
         self.matcher, _ = live_matchers(navmap, self.live_matcher)
-        self.localizer = VisualLocalizer(navmap, self.matcher, self.localizer_config)
+        if context.extras.get("localization", "visual") == "oracle":
+            if privileged is None:
+                raise ValueError("oracle localization needs the live pose (privileged)")
+            self.localizer = OracleLocalizer(
+                navmap, self.matcher, self.localizer_config, privileged.pose
+            )
+        else:
+            self.localizer = VisualLocalizer(navmap, self.matcher, self.localizer_config)
         self.odometry = MapOdometry(navmap)
         graph_key = f"image-graph/{navmap.loop_source}"
         if graph_key not in navmap.shared:
@@ -214,7 +226,11 @@ class ImageGraphAgent:
     def perceive(self, rgb: np.ndarray, depth: np.ndarray) -> None:
         """Localize and set the waypoint (kept from before when lost)."""
         t0 = time.perf_counter()
-        view = View(rgb, depth, self.ctx.intrinsics, "live")
+        pose = gt_depth = None
+        if self.navmap.ground_truth:  # the gt backend (an upper bound, named in every table)
+            pose = self.ctx.privileged.camera_pose()
+            gt_depth = self.ctx.privileged.rendered_depth()
+        view = View(rgb, depth, self.ctx.intrinsics, "live", pose, gt_depth)
         features = self.matcher.features(view)
         t1 = time.perf_counter()
         node = self.choose_node(self.localizer.localize(view, features))
