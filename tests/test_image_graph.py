@@ -9,8 +9,8 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from pixelloop_bench.agents.image_graph_agent import camera_to_robot, from_robot
-from pixelloop_bench.agents.odometry_frame import to_robot
+from pixelloop_bench.agents.image_graph_agent import camera_to_robot
+from pixelloop_bench.agents.odometry_frame import from_robot, to_robot
 from pixelloop_bench.topo.image_graph import image_graph, plan_to
 
 

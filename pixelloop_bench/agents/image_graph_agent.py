@@ -41,7 +41,7 @@ from pixelloop_bench.agents.localization import (
     OracleLocalizer,
     VisualLocalizer,
 )
-from pixelloop_bench.agents.odometry_frame import integrate, to_robot
+from pixelloop_bench.agents.odometry_frame import from_robot, integrate, to_robot
 from pixelloop_bench.agents.route_reversal import MapOdometry, planar_ransac
 from pixelloop_bench.perception.pixel_geometry import lift, sample_depth
 from pixelloop_bench.perception.types import View
@@ -65,12 +65,6 @@ def matched_points(matches, live: View, mapped: View) -> tuple[np.ndarray, np.nd
 def camera_to_robot(point: np.ndarray) -> np.ndarray:
     """A camera-frame point (right, down, forward) in the robot frame (forward, left)."""
     return np.array([point[2], -point[0]])
-
-
-def from_robot(point: np.ndarray, pose: np.ndarray) -> np.ndarray:
-    """A robot-frame point at `pose` in the odometry frame (the inverse of `to_robot`)."""
-    c, s = math.cos(pose[2]), math.sin(pose[2])
-    return np.array([pose[0] + c * point[0] - s * point[1], pose[1] + s * point[0] + c * point[1]])
 
 
 class ImageGraphAgent:

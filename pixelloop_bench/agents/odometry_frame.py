@@ -1,5 +1,5 @@
 """The robot's own planar frame, carried by wheel odometry: integrating a step and
-expressing an odometry-frame point in the robot frame (x forward, y left)."""
+expressing an odometry-frame point in the robot frame (x forward, y left), and back."""
 
 from __future__ import annotations
 
@@ -22,3 +22,9 @@ def to_robot(point: np.ndarray, pose: np.ndarray) -> np.ndarray:
     dx, dy = point[0] - pose[0], point[1] - pose[1]
     c, s = math.cos(pose[2]), math.sin(pose[2])
     return np.array([c * dx + s * dy, -s * dx + c * dy])
+
+
+def from_robot(point: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """A robot-frame point at `pose` in the odometry frame (the inverse of `to_robot`)."""
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    return np.array([pose[0] + c * point[0] - s * point[1], pose[1] + s * point[0] + c * point[1]])
