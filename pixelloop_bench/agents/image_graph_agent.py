@@ -34,13 +34,12 @@ import numpy as np
 from pixelloop_bench.agents.backtrack import Backtracker
 from pixelloop_bench.agents.base import AgentContext
 from pixelloop_bench.agents.driving import CostmapDriver
-from pixelloop_bench.agents.live_matchers import live_matchers
-from pixelloop_bench.agents.localization import (
-    Candidate,
-    LocalizerConfig,
-    OracleLocalizer,
-    VisualLocalizer,
+from pixelloop_bench.agents.live_matchers import (
+    check_ground_truth_inputs,
+    live_matchers,
+    live_view,
 )
+from pixelloop_bench.agents.localization import Candidate, LocalizerConfig, make_localizer
 from pixelloop_bench.agents.odometry_frame import from_robot, integrate, to_robot
 from pixelloop_bench.agents.route_reversal import MapOdometry, planar_ransac
 from pixelloop_bench.perception.pixel_geometry import lift, sample_depth
@@ -103,22 +102,10 @@ class ImageGraphAgent:
         navmap = context.extras.get("navmap")
         if navmap is None:
             raise ValueError("the image-graph agent needs a map: context.extras['navmap']")
-        privileged = context.privileged
-        if navmap.ground_truth and (privileged is None or privileged.camera_pose is None):
-            raise ValueError(
-                f"matcher {navmap.matcher_name!r} uses ground truth: it needs the live camera "
-                "pose and rendered depth (context.privileged)"
-            )
+        check_ground_truth_inputs(navmap, context)
         self.ctx, self.navmap, self.episode = context, navmap, episode
         self.matcher, _ = live_matchers(navmap, self.live_matcher)
-        if context.extras.get("localization", "visual") == "oracle":
-            if privileged is None:
-                raise ValueError("oracle localization needs the live pose (privileged)")
-            self.localizer = OracleLocalizer(
-                navmap, self.matcher, self.localizer_config, privileged.pose
-            )
-        else:
-            self.localizer = VisualLocalizer(navmap, self.matcher, self.localizer_config)
+        self.localizer = make_localizer(navmap, self.matcher, self.localizer_config, context)
         self.odometry = MapOdometry(navmap)
         graph_key = f"image-graph/{navmap.loop_source}"
         if graph_key not in navmap.shared:
@@ -220,11 +207,7 @@ class ImageGraphAgent:
     def perceive(self, rgb: np.ndarray, depth: np.ndarray) -> None:
         """Localize and set the waypoint (kept from before when lost)."""
         t0 = time.perf_counter()
-        pose = gt_depth = None
-        if self.navmap.ground_truth:  # the gt backend (an upper bound, named in every table)
-            pose = self.ctx.privileged.camera_pose()
-            gt_depth = self.ctx.privileged.rendered_depth()
-        view = View(rgb, depth, self.ctx.intrinsics, "live", pose, gt_depth)
+        view = live_view(rgb, depth, self.navmap, self.ctx)
         features = self.matcher.features(view)
         t1 = time.perf_counter()
         node = self.choose_node(self.localizer.localize(view, features))

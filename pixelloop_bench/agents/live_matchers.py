@@ -1,5 +1,6 @@
-"""The matchers an agent uses on the live image, built from the map's matcher kind and the
-agent's `live_matcher` settings, once per scene (kept in `navmap.shared`)."""
+"""The live image as the map agents match it: its matchers, built from the map's matcher kind
+and the agent's `live_matcher` settings once per scene (kept in `navmap.shared`), and its
+`View` (with the true pose and rendered depth only for a ground-truth matcher)."""
 
 from __future__ import annotations
 
@@ -34,3 +35,24 @@ def live_matchers(navmap, settings: dict) -> tuple[object, object]:
             navmap.shared[key] = two_stage(get_matcher(navmap.matcher_name, **p))
         out.append(navmap.shared[key])
     return out[0], out[1]
+
+
+def check_ground_truth_inputs(navmap, context) -> None:
+    """A ground-truth matcher needs the live camera pose and rendered depth."""
+    privileged = context.privileged
+    if navmap.ground_truth and (privileged is None or privileged.camera_pose is None):
+        raise ValueError(
+            f"matcher {navmap.matcher_name!r} uses ground truth: it needs the live camera "
+            "pose and rendered depth (context.privileged)"
+        )
+
+
+def live_view(rgb, depth, navmap, context):
+    """The live image as the matcher sees it; with a ground-truth matcher (an upper bound,
+    named in every table) also its true pose and rendered depth."""
+    from pixelloop_bench.perception.types import View
+
+    pose = gt_depth = None
+    if navmap.ground_truth:
+        pose, gt_depth = context.privileged.camera_pose(), context.privileged.rendered_depth()
+    return View(rgb, depth, context.intrinsics, "live", pose, gt_depth)

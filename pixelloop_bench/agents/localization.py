@@ -200,3 +200,13 @@ class OracleLocalizer(VisualLocalizer):
         dyaw = np.abs((self._yaw - yaw + math.pi) % (2 * math.pi) - math.pi)
         cost = np.linalg.norm(self._xy - [x, y], axis=1) + 0.5 * dyaw
         return self.verify(view, features, np.argsort(cost, kind="stable")[: self.cfg.retrieve])
+
+
+def make_localizer(navmap, matcher, config: LocalizerConfig, context) -> VisualLocalizer:
+    """Visual localization, or the oracle ablation when the context's `localization` option
+    names it (it needs the live pose)."""
+    if context.extras.get("localization", "visual") == "oracle":
+        if context.privileged is None:
+            raise ValueError("oracle localization needs the live pose (privileged)")
+        return OracleLocalizer(navmap, matcher, config, context.privileged.pose)
+    return VisualLocalizer(navmap, matcher, config)

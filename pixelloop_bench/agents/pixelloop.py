@@ -29,16 +29,14 @@ import numpy as np
 from pixelloop_bench.agents.backtrack import Backtracker
 from pixelloop_bench.agents.base import AgentContext
 from pixelloop_bench.agents.driving import CostmapDriver
-from pixelloop_bench.agents.live_matchers import live_matchers
-from pixelloop_bench.agents.localization import (
-    Candidate,
-    LocalizerConfig,
-    OracleLocalizer,
-    VisualLocalizer,
+from pixelloop_bench.agents.live_matchers import (
+    check_ground_truth_inputs,
+    live_matchers,
+    live_view,
 )
+from pixelloop_bench.agents.localization import Candidate, LocalizerConfig, make_localizer
 from pixelloop_bench.agents.look_around import LookAround, cost_rise
 from pixelloop_bench.agents.route_reversal import MapOdometry, RouteReversal
-from pixelloop_bench.perception.types import View
 from pixelloop_bench.protocol.schema import Episode
 from pixelloop_bench.topo.plan import query_costmap
 
@@ -100,22 +98,9 @@ class PixelLoopAgent:
         # with densification (when the matcher has it) for a richer live costmap
         self._sparse_matcher, self._dense_matcher = live_matchers(navmap, self.live_matcher)
         self.matcher = self._sparse_matcher
-        self._ground_truth = navmap.ground_truth
-        if self._ground_truth and (
-            context.privileged is None or context.privileged.camera_pose is None
-        ):
-            raise ValueError(
-                f"matcher {navmap.matcher_name!r} uses ground truth: it needs the live camera "
-                "pose and rendered depth (context.privileged)"
-            )
+        check_ground_truth_inputs(navmap, context)
         self.plan = navmap.goal_plan(episode, context.sensor)
-        if context.extras.get("localization", "visual") == "oracle":
-            if context.privileged is None:
-                raise ValueError("oracle localization needs the live pose (privileged)")
-            pose = context.privileged.pose
-            self.localizer = OracleLocalizer(navmap, self.matcher, self.localizer_config, pose)
-        else:
-            self.localizer = VisualLocalizer(navmap, self.matcher, self.localizer_config)
+        self.localizer = make_localizer(navmap, self.matcher, self.localizer_config, context)
         self.driver.reset(context.sensor.camera_height)
         if self.backtrack is not None:
             self.backtrack.reset()
@@ -159,10 +144,7 @@ class PixelLoopAgent:
         """The live costmap (inf where unknown)."""
         intr = self.ctx.intrinsics
         t0 = time.perf_counter()
-        pose = gt_depth = None
-        if self._ground_truth:  # the gt backend (an upper bound, named in every table)
-            pose, gt_depth = self.ctx.privileged.camera_pose(), self.ctx.privileged.rendered_depth()
-        view = View(rgb, depth, intr, "live", pose, gt_depth)
+        view = live_view(rgb, depth, self.navmap, self.ctx)
         self._view = view
         features = self.matcher.features(view)
         t1 = time.perf_counter()
