@@ -342,3 +342,22 @@ def test_a_worker_ends_when_the_sweep_that_started_it_is_killed(tmp_path):
             os.kill(child, signal.SIGKILL)
             raise AssertionError("the worker outlived its parent by 30 s")
         time.sleep(0.1)
+
+
+def test_workers_run_every_thread_pool_with_one_thread():
+    """Two workers on two cores: a worker's BLAS (or OpenCV, torch) threads would compete with
+    the other worker; OpenBLAS's idle threads even spin. Measured on val_0: 1.9x the episodes
+    per hour with the limit, same trajectories."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    import cv2
+    from threadpoolctl import threadpool_info
+
+    from pixelloop_bench.eval.runner import init_worker_process, worker_context
+
+    with ProcessPoolExecutor(1, worker_context(), initializer=init_worker_process) as pool:
+        pools = pool.submit(threadpool_info).result()
+        opencv = pool.submit(cv2.getNumThreads).result()
+    assert any(p["internal_api"] == "openblas" for p in pools)  # numpy's BLAS was seen
+    assert {p["num_threads"] for p in pools} == {1}
+    assert opencv == 1

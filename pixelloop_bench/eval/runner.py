@@ -220,12 +220,17 @@ def worker_context():
 
 
 def single_threaded() -> None:
-    """One thread per process for OpenCV and torch: worker processes share the cores."""
+    """One thread per process for OpenCV, torch and the BLAS under numpy and scipy: worker
+    processes share the cores. OpenBLAS's idle threads spin for a while after every call, so
+    with its default of one thread per core each worker kept a second core busy doing
+    nothing."""
     import cv2
     import torch
+    from threadpoolctl import threadpool_limits
 
     cv2.setNumThreads(1)
     torch.set_num_threads(1)
+    threadpool_limits(limits=1)
 
 
 def init_worker_process() -> None:
