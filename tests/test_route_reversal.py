@@ -11,6 +11,7 @@ from pixelloop_bench.agents.route_reversal import (
     planar_fit,
     planar_ransac,
 )
+from pixelloop_bench.perception.types import View
 from pixelloop_bench.sim.camera import SensorSettings
 
 
@@ -121,6 +122,25 @@ def test_map_odometry_follows_the_tiny_map_run(tiny_scene, cache_dir):
     assert len(points) == len(frames)
     assert travelled.sum() > 1.0  # the frames do span a drive
     assert max(errors) < 0.05 + 0.05 * travelled.sum()
+
+
+def test_camera_poses_without_a_live_fit_fall_back_only_when_asked(tiny_scene, cache_dir):
+    """A live view that matches nothing: the path from the identity guess (the live camera
+    taken for the reference's), or, without `fallback`, no path (following a guess
+    re-measured at every perception would turn the robot about)."""
+    from pixelloop_bench.agents.navmap import NavMap
+    from pixelloop_bench.mapping.maprun import load_map_run
+
+    run = load_map_run(tiny_scene, SensorSettings(160, 120), cache_dir=cache_dir)
+    odometry = MapOdometry(NavMap(run, "none", "classical", "noisy", cache_dir))
+    reference, frames = 12, [11, 10, 9]
+    mapped = odometry.navmap.view(reference)
+    blank = View(np.full_like(mapped.rgb, 128), mapped.depth, mapped.intrinsics)
+    guessed = odometry.camera_poses(blank, reference, frames)
+    measured = odometry.camera_poses(mapped, reference, frames, fallback=False)
+    assert len(guessed) == 3 and guessed[0, 0] < 0  # frame 11 lies behind
+    assert odometry.camera_poses(blank, reference, frames, fallback=False).shape == (0, 3)
+    assert measured == pytest.approx(guessed, abs=0.02)  # the view itself: the identity
 
 
 def test_reversal_looks_back_to_anchor_and_re_measures_the_path():

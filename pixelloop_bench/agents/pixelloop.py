@@ -209,18 +209,23 @@ class PixelLoopAgent:
     def anchor(self) -> None:
         """Facing back while driving back: re-measure the rest of the path from the frame
         just localized, if it is one of the path's next frames."""
+        if not self.remeasure():
+            self.reversal.perceived()
+
+    def remeasure(self, fallback: bool = True) -> bool:
+        """Re-measure the rest of the path back from the frame just localized, if it is one
+        of the path's next frames; whether it was (`fallback`: see `camera_poses`)."""
         left = self.reversal.frames_left()
         g = self.debug["reference"]
         if g is None or not left or not left[-1] < g <= left[0] + 2:
-            self.reversal.perceived()
-            return
+            return False
         frames = list(range(g - 1, left[-1] - 1, -1))
-        poses = self._odometry.camera_poses(self._view, g, frames)
-        if len(poses):
-            self.reversal.anchor(poses, frames[: len(poses)])
-            self.counts["anchors"] = self.reversal.anchors
-        else:
-            self.reversal.perceived()
+        poses = self._odometry.camera_poses(self._view, g, frames, fallback)
+        if not len(poses):
+            return False
+        self.reversal.anchor(poses, frames[: len(poses)])
+        self.counts["anchors"] = self.reversal.anchors
+        return True
 
     def first_localization(self, depth: np.ndarray) -> None:
         """Facing away from the goal? Look around (`look_around`), or drive back along the
@@ -282,6 +287,9 @@ class PixelLoopAgent:
         if back == 0.0 and perceive:
             self.anchor()
             back = self.reversal.look_back()
+        elif back is None and perceive and self.reversal is not None and self.reversal.follow:
+            if self.reversal.active:  # only from a fit: a guess would turn the path about
+                self.remeasure(fallback=False)
         if look is not None:
             action, debug = self.driver.turn(costmap, depth, intr, odometry, float(look[1]))
         elif back is not None:

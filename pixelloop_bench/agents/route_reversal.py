@@ -117,13 +117,17 @@ class MapOdometry:
             self._steps[k] = self.pose(self.frame(k), self.frame(k + 1))
         return self._steps[k]
 
-    def camera_poses(self, live: View, reference: int, frames: list[int]) -> np.ndarray:
+    def camera_poses(
+        self, live: View, reference: int, frames: list[int], fallback: bool = True
+    ) -> np.ndarray:
         """Robot-frame poses (x forward, y left, heading) of the cameras of `frames` (each
         below `reference`, in descending order) seen from the live camera; stops at the
         first frame the odometry chain does not reach. The live-to-reference pose falls
         back to the identity (the live view was matched to the reference) when no fit is
-        found."""
+        found, or, without `fallback`, there are no poses."""
         t_live_ref = self.pose(self.features(live), self.frame(reference))
+        if t_live_ref is None and not fallback:
+            return np.zeros((0, 3))
         ref_to_live = np.eye(4) if t_live_ref is None else np.linalg.inv(t_live_ref)
         lo = min(frames, default=reference)
         steps = [None] * lo + [self.step(k) for k in range(lo, reference)]
@@ -157,6 +161,9 @@ class RouteReversal:
     # at the end of the path, if lost, turn to face the way the map camera looked at its last
     # frame (the one view the map has of that place) until a perception localizes
     face_end: bool = False
+    # re-measure the rest of the path from every perception that localizes on one of its
+    # next frames, not only when looking back
+    follow: bool = False
     _pose: np.ndarray = field(default_factory=lambda: np.zeros(3), init=False)
     _path: list = field(default_factory=list, init=False)  # (x, y, yaw, frame), next last
     _driven: float = field(default=0.0, init=False)  # metres since the last anchor
