@@ -10,6 +10,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from pixelloop_bench.perception import descriptor_matching
+
 BASE_WIDTH = 160
 
 
@@ -31,12 +33,10 @@ def to_gray(rgb: np.ndarray) -> np.ndarray:
 
 
 def root_sift(desc: np.ndarray | None) -> np.ndarray:
-    """RootSIFT: L1-normalise, square-root (Hellinger kernel as a dot product)."""
+    """RootSIFT of OpenCV's SIFT output, which is None when no keypoint was found."""
     if desc is None or len(desc) == 0:
         return np.zeros((0, 128), np.float32)
-    desc = desc.astype(np.float32)
-    desc /= desc.sum(axis=1, keepdims=True) + 1e-7
-    return np.sqrt(desc)
+    return descriptor_matching.root_sift(desc)
 
 
 class DenseSift:
