@@ -168,3 +168,17 @@ def test_reversal_looks_back_to_anchor_and_re_measures_the_path():
     assert reversal.target() == pytest.approx([-0.7, 0.0], abs=1e-9)
     reversal.perceived()  # a perception while driving changes nothing
     assert reversal.frames_left() == [7, 6, 5, 4]
+
+
+def test_optional_parts_are_off_on_or_set_from_a_mapping():
+    from pixelloop_bench.agents.base import optional_part
+    from pixelloop_bench.agents.registry import AgentSpec, make_agent
+    from pixelloop_bench.config import ConfigError
+
+    assert optional_part(RouteReversal, False) is None
+    assert optional_part(RouteReversal, True).max_frames == RouteReversal.max_frames
+    assert optional_part(RouteReversal, {"follow": True}).follow is True
+    agent = make_agent(AgentSpec("p", "pixelloop", {"reverse": {"max_frames": 25}}))
+    assert agent.reversal.max_frames == 25 and agent.look is None
+    with pytest.raises(ConfigError, match="bad params"):
+        make_agent(AgentSpec("p", "pixelloop", {"reverse": {"max_frame": 25}}))

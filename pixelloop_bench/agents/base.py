@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, Protocol, TypeVar
 
 import numpy as np
 
@@ -48,3 +48,14 @@ class Agent(Protocol):
     def reset(self, episode: Episode, context: AgentContext) -> None: ...
 
     def act(self, observation: dict) -> np.ndarray: ...
+
+
+T = TypeVar("T")
+
+
+def optional_part(cls: type[T], setting: bool | dict) -> T | None:
+    """An agent's optional part from its setting: off (false), on with its defaults (true),
+    or on with these fields (a mapping, e.g. `reverse: {follow: true}` in a YAML file)."""
+    if isinstance(setting, dict):
+        return cls(**setting)
+    return cls() if setting else None

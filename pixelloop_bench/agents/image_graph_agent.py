@@ -32,7 +32,7 @@ import time
 import numpy as np
 
 from pixelloop_bench.agents.backtrack import Backtracker
-from pixelloop_bench.agents.base import AgentContext
+from pixelloop_bench.agents.base import AgentContext, optional_part
 from pixelloop_bench.agents.driving import CostmapDriver
 from pixelloop_bench.agents.live_matchers import (
     check_ground_truth_inputs,
@@ -91,10 +91,7 @@ class ImageGraphAgent:
         self.live_matcher = dict(live_matcher or {})
         self.localizer_config = LocalizerConfig(**(localizer or {}))
         self.driver = CostmapDriver(**(controller or {}))
-        if isinstance(retrace, dict):
-            self.backtrack = Backtracker(**retrace)
-        else:
-            self.backtrack = Backtracker() if retrace else None
+        self.backtrack = optional_part(Backtracker, retrace)
         self.debug: dict = {}
         self.timings: dict[str, float] = {}
 

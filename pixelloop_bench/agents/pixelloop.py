@@ -27,7 +27,7 @@ import time
 import numpy as np
 
 from pixelloop_bench.agents.backtrack import Backtracker
-from pixelloop_bench.agents.base import AgentContext
+from pixelloop_bench.agents.base import AgentContext, optional_part
 from pixelloop_bench.agents.driving import CostmapDriver
 from pixelloop_bench.agents.live_matchers import (
     check_ground_truth_inputs,
@@ -74,18 +74,9 @@ class PixelLoopAgent:
         self.live_matcher = dict(live_matcher or {})
         self.localizer_config = LocalizerConfig(**(localizer or {}))
         self.driver = CostmapDriver(**(controller or {}))
-        if isinstance(retrace, dict):
-            self.backtrack = Backtracker(**retrace)
-        else:
-            self.backtrack = Backtracker() if retrace else None
-        if isinstance(look_around, dict):
-            self.look = LookAround(**look_around)
-        else:
-            self.look = LookAround() if look_around else None
-        if isinstance(reverse, dict):
-            self.reversal = RouteReversal(**reverse)
-        else:
-            self.reversal = RouteReversal() if reverse else None
+        self.backtrack = optional_part(Backtracker, retrace)
+        self.look = optional_part(LookAround, look_around)
+        self.reversal = optional_part(RouteReversal, reverse)
         self.debug: dict = {}
         self.timings: dict[str, float] = {}
 
