@@ -135,3 +135,21 @@ def test_costmap_mae_table_and_pictures_on_a_tiny_scene(tiny_scene, cache_dir, t
     (picture,) = (tmp_path / "t" / "costmaps").glob("tiny_ring-*.png")
     img = cv2.imread(str(picture))
     assert img.shape[1] == 5 * (sensor.width + 2)  # rgb, geodesic, gt-correspondence, 2 maps
+
+
+def test_scenes_scored_in_workers_give_the_same_rows(cache_dir):
+    """Two tiny scenes, in one process and in two workers: the same rows in scene order."""
+    import pandas as pd
+
+    from pixelloop_bench.eval.costmap_mae import costmap_mae
+    from pixelloop_bench.sim.camera import SensorSettings
+
+    scenes = ["tiny_ring", "tiny_corridor"]
+    sets = {"None": {name: [] for name in scenes}}
+    args = (scenes, SensorSettings(160, 120), "gt", "gt", sets, "smoke")
+    lines: list[str] = []
+    serial = costmap_mae(*args, cache_dir=cache_dir, log=lambda *_: None)
+    pooled = costmap_mae(*args, cache_dir=cache_dir, log=lines.append, workers=2)
+    assert list(pd.unique(serial["scene"])) == scenes
+    pd.testing.assert_frame_equal(serial, pooled)
+    assert [line.split(" ")[0] for line in lines] == scenes  # the workers' log, in order

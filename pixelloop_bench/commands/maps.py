@@ -73,6 +73,7 @@ def cmd_costmap_mae(args: argparse.Namespace) -> int:
         loop_sets,
         out_root=args.results,
         cache_dir=args.cache_dir,
+        workers=args.workers,
     )
     out = Path(args.results) / args.run_id / "costmap_mae.md"
     print(out.read_text())
@@ -120,4 +121,5 @@ def register(sub) -> None:
         default=["none,gt-covisibility,detected"],
         help="loop sources (comma or space separated; file:PATH for a pairs file)",
     )
+    p.add_argument("--workers", type=int, default=2, help="scenes scored in parallel")
     p.set_defaults(func=cmd_costmap_mae)

@@ -100,10 +100,57 @@ def costmap_mae(
     log=print,
     pictures: str | Path | None = None,
     map_sizes: list[dict] | None = None,
+    workers: int = 1,
 ) -> pd.DataFrame:
     """Per-frame scores: one row per (loop source, reference, scene, goal, frame, k). With
     `pictures`, the costmaps of each scene's first goal are drawn there (`costmap_picture`);
-    `map_sizes` receives the sizes of every predicted map (`TopoGraph.sizes`)."""
+    `map_sizes` receives the sizes of every predicted map (`TopoGraph.sizes`). Scenes are
+    independent: with `workers` > 1 they are scored in a process pool (same rows, in scene
+    order)."""
+    args = [
+        (name, sensor, matcher_name, depth_name, loop_sources, protocol_name, reference_loops)
+        for name in scenes
+    ]
+    extra = {"ks": tuple(ks), "cache_dir": cache_dir, "pictures": pictures}
+    rows: list[dict] = []
+
+    def collect(result: tuple[list[dict], list[dict], list[str]]) -> None:
+        scene_rows, sizes, messages = result
+        rows.extend(scene_rows)
+        if map_sizes is not None:
+            map_sizes.extend(sizes)
+        for message in messages:
+            log(message)
+
+    if workers <= 1 or len(args) <= 1:
+        for a in args:
+            collect(scene_scores(*a, **extra))
+    else:
+        from concurrent.futures import ProcessPoolExecutor
+
+        from pixelloop_bench.eval.runner import init_worker_process, worker_context
+
+        with ProcessPoolExecutor(
+            max_workers=workers, mp_context=worker_context(), initializer=init_worker_process
+        ) as pool:
+            for future in [pool.submit(scene_scores, *a, **extra) for a in args]:
+                collect(future.result())
+    return pd.DataFrame(rows)
+
+
+def scene_scores(
+    name: str,
+    sensor: SensorSettings,
+    matcher_name: str,
+    depth_name: str,
+    loop_sources: Mapping[str, Mapping[str, Sequence[Sequence[int]]]],
+    protocol_name: str,
+    reference_loops: str | None,
+    ks: Sequence[float] = KS,
+    cache_dir=None,
+    pictures: str | Path | None = None,
+) -> tuple[list[dict], list[dict], list[str]]:
+    """One scene's rows of `costmap_mae`, the sizes of its predicted maps and its log lines."""
     from pixelloop_bench.perception.registry import get_depth_model, get_matcher
     from pixelloop_bench.scenes.scene import load_scene
     from pixelloop_bench.topo.reference import GeodesicSnap, geodesic_costmaps, gt_graph
@@ -111,59 +158,59 @@ def costmap_mae(
 
     protocol = _protocol(protocol_name, cache_dir)
     matcher, depth = get_matcher(matcher_name), get_depth_model(depth_name)
-    rows = []
-    for name in scenes:
-        t0 = time.perf_counter()
-        scene = load_scene(name, cache_dir)
-        run = load_map_run(scene, sensor, cache_dir=cache_dir)
-        goals = scene_goals(protocol, name, protocol.sensor, sensor)
-        if not goals:
-            continue
-        snap = GeodesicSnap.build(scene, run)
-        geo = {g["goal"]: geodesic_costmaps(scene, snap, g["position"]) for g in goals}
-        ref_cache: dict[tuple, object] = {}
-        shown = {"geodesic": geo[goals[0]["goal"]]}  # costmaps of the first goal, for pictures
-        for label, per_scene in loop_sources.items():
-            loops = [tuple(p) for p in per_scene.get(name, [])]
-            if reference_loops in loop_sources:
-                ref_loops = [tuple(p) for p in loop_sources[reference_loops].get(name, [])]
+    rows: list[dict] = []
+    sizes: list[dict] = []
+    messages: list[str] = []
+    t0 = time.perf_counter()
+    scene = load_scene(name, cache_dir)
+    run = load_map_run(scene, sensor, cache_dir=cache_dir)
+    goals = scene_goals(protocol, name, protocol.sensor, sensor)
+    if not goals:
+        return rows, sizes, messages
+    snap = GeodesicSnap.build(scene, run)
+    geo = {g["goal"]: geodesic_costmaps(scene, snap, g["position"]) for g in goals}
+    ref_cache: dict[tuple, object] = {}
+    shown = {"geodesic": geo[goals[0]["goal"]]}  # costmaps of the first goal, for pictures
+    for label, per_scene in loop_sources.items():
+        loops = [tuple(p) for p in per_scene.get(name, [])]
+        if reference_loops in loop_sources:
+            ref_loops = [tuple(p) for p in loop_sources[reference_loops].get(name, [])]
+        else:
+            ref_loops = loops
+        key = tuple(sorted(ref_loops))
+        if key not in ref_cache:
+            ref_cache[key] = _planner(gt_graph(run, ref_loops, cache_dir=cache_dir), cache_dir)
+        ref_planner = ref_cache[key]
+        pred_graph = ensure_graph(run, matcher, depth, loops, cache_dir=cache_dir)
+        pred_planner = _planner(pred_graph, cache_dir)
+        sizes.append({"scene": name, "loops": label, **pred_graph.sizes()})
+        for g in goals:
+            pred = pred_planner.plan(g["goal"]).all_costmaps()
+            refs = {"geodesic": geo[g["goal"]], "gt-correspondence": None}
+            if ref_planner.graph.meta.get("key") == pred_planner.graph.meta.get("key"):
+                refs["gt-correspondence"] = pred
             else:
-                ref_loops = loops
-            key = tuple(sorted(ref_loops))
-            if key not in ref_cache:
-                ref_cache[key] = _planner(gt_graph(run, ref_loops, cache_dir=cache_dir), cache_dir)
-            ref_planner = ref_cache[key]
-            pred_graph = ensure_graph(run, matcher, depth, loops, cache_dir=cache_dir)
-            pred_planner = _planner(pred_graph, cache_dir)
-            if map_sizes is not None:
-                map_sizes.append({"scene": name, "loops": label, **pred_graph.sizes()})
-            for g in goals:
-                pred = pred_planner.plan(g["goal"]).all_costmaps()
-                refs = {"geodesic": geo[g["goal"]], "gt-correspondence": None}
-                if ref_planner.graph.meta.get("key") == pred_planner.graph.meta.get("key"):
-                    refs["gt-correspondence"] = pred
-                else:
-                    refs["gt-correspondence"] = ref_planner.plan(g["goal"]).all_costmaps()
-                if g is goals[0]:
-                    shown.setdefault("gt-correspondence", refs["gt-correspondence"])
-                    shown[label] = pred
-                for ref_name, ref in refs.items():
-                    for f in range(len(pred)):
-                        scores = frame_scores(pred[f], ref[f], ks)
-                        if scores is None:
-                            rows.append(_row(label, ref_name, name, g, f, None, None, None))
-                            continue
-                        for k, (mae, iou) in scores.items():
-                            rows.append(_row(label, ref_name, name, g, f, k, mae, iou))
-            log(
-                f"{name} [{label}]: {len(loops)} loops, {len(goals)} goals "
-                f"({time.perf_counter() - t0:.0f} s)"
-            )
-        if pictures is not None:
-            path = Path(pictures) / f"{name}-{goals[0]['goal'].key}.png"
-            costmap_picture(run, goals[0]["goal"], shown, path)
-            log(f"{name}: costmaps of goal {goals[0]['goal'].key} drawn in {path}")
-    return pd.DataFrame(rows)
+                refs["gt-correspondence"] = ref_planner.plan(g["goal"]).all_costmaps()
+            if g is goals[0]:
+                shown.setdefault("gt-correspondence", refs["gt-correspondence"])
+                shown[label] = pred
+            for ref_name, ref in refs.items():
+                for f in range(len(pred)):
+                    scores = frame_scores(pred[f], ref[f], ks)
+                    if scores is None:
+                        rows.append(_row(label, ref_name, name, g, f, None, None, None))
+                        continue
+                    for k, (mae, iou) in scores.items():
+                        rows.append(_row(label, ref_name, name, g, f, k, mae, iou))
+        messages.append(
+            f"{name} [{label}]: {len(loops)} loops, {len(goals)} goals "
+            f"({time.perf_counter() - t0:.0f} s)"
+        )
+    if pictures is not None:
+        path = Path(pictures) / f"{name}-{goals[0]['goal'].key}.png"
+        costmap_picture(run, goals[0]["goal"], shown, path)
+        messages.append(f"{name}: costmaps of goal {goals[0]['goal'].key} drawn in {path}")
+    return rows, sizes, messages
 
 
 def costmap_picture(run, goal, costmaps: Mapping[str, np.ndarray], path: str | Path) -> None:
@@ -252,9 +299,10 @@ def write_costmap_mae(
     reference_loops: str | None = DEFAULT_REFERENCE_LOOPS,
     cache_dir=None,
     log=print,
+    workers: int = 1,
 ) -> pd.DataFrame:
     """Compute the table and write results/<run-id>/costmap_mae.csv and .md; returns the
-    summary."""
+    summary (`workers`: see `costmap_mae`)."""
     scenes = list(scenes)
     t0 = time.perf_counter()
     out = Path(out_root) / run_id
@@ -271,6 +319,7 @@ def write_costmap_mae(
         log=log,
         pictures=out / "costmaps",
         map_sizes=sizes,
+        workers=workers,
     )
     summary = summarise(frames)
     atomic_write_text(out / "costmap_mae.csv", summary.to_csv(index=False, float_format="%.5f"))

@@ -234,6 +234,7 @@ def write_mae(run_id: str, scenes: list[str], protocol: Protocol, spec: AgentSpe
         out_root=opts.results,
         cache_dir=opts.cache_dir,
         log=opts.log,
+        workers=opts.workers,
     )
 
 
