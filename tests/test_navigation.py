@@ -292,6 +292,12 @@ def test_driving_back_reaches_a_goal_behind_sooner(smoke, cache_dir):
     assert plain["agent_stats"]["reversals"] == 0 and back["agent_stats"]["reversals"] == 1
     assert back["success"]
     assert back["steps"] < plain["steps"]
+    # `follow`: the path back is re-measured from a localization on the way, and still leads
+    follow = _run(
+        smoke, cache_dir, episode.id, "none", params={**spec.params, "reverse": {"follow": True}}
+    )
+    assert follow["agent_stats"]["anchors"] >= 1 and back["agent_stats"]["anchors"] == 0
+    assert follow["success"]
 
 
 PARENT = """
