@@ -11,7 +11,7 @@ import pytest
 
 from pixelloop_bench.agents.image_graph_agent import camera_to_robot
 from pixelloop_bench.agents.odometry_frame import from_robot, to_robot
-from pixelloop_bench.topo.image_graph import image_graph, plan_to
+from pixelloop_bench.topo.image_graph import greedy_to, image_graph, plan_to
 
 
 def _reference(n: int, loops: list[tuple[int, int]]) -> nx.Graph:
@@ -42,6 +42,26 @@ def test_a_loop_pair_is_a_shortcut_and_the_path_can_be_cut_short():
     assert looped.path(0) == [0, 1, 28, 29]
     assert looped.path(0, max_len=2) == [0, 1]
     assert looped.path(29) == [29]
+
+
+def test_without_planning_a_loop_is_taken_only_where_it_lands_nearer_in_time():
+    """Route 0..29, loop (10, 27). Goal 5 from 28: down the run to 27, across to 10, on to 5
+    (the plan agrees). Goal 29 from 12: the loop needs two steps away from the goal first, so
+    the greedy walk drives up the run all the way (17 hops; the plan: 2 + 1 + 2 = 5)."""
+    graph = image_graph(30, [(10, 27)])
+    down = greedy_to(graph, 5)
+    assert down.path(28) == [28, 27, 10, 9, 8, 7, 6, 5]
+    assert down.hops[28] == 23.0  # frames apart in the map run, not hops
+    assert plan_to(graph, 5).path(28) == down.path(28)
+    up = greedy_to(graph, 29)
+    assert up.path(12) == list(range(12, 30))
+    assert len(plan_to(graph, 29).path(12)) - 1 == 5
+    for start in range(30):  # every walk ends at the goal, each step nearer in time
+        walk = up.path(start)
+        steps = zip(walk, walk[1:], strict=False)
+        assert walk[-1] == 29 and all(abs(b - 29) < abs(a - 29) for a, b in steps)
+    with pytest.raises(ValueError, match="outside the map run"):
+        greedy_to(graph, 30)
 
 
 def test_unreachable_goal_and_bad_loops():

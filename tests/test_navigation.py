@@ -219,6 +219,11 @@ def test_image_graph_takes_the_loop_shortcut(smoke, cache_dir):
     assert with_loops["p"] < 0.75 * without["p"]
     stats = with_loops["agent_stats"]
     assert stats["localized"] > 0.8 * stats["perceived"]
+    # without planning (public-GNM style) the walk goes greedily by frames apart in time: the
+    # start is 6 frames into the run, the goal 72, and the shortcut is not found
+    greedy = _run(smoke, cache_dir, episode, "gt-covisibility", "gnm.yaml")
+    assert greedy["error"] is None and greedy["success"]
+    assert greedy["steps"] > 1.5 * with_loops["steps"]
 
 
 @pytest.mark.parametrize("baseline", ["pixelloop.yaml", "image-graph.yaml"])

@@ -9,6 +9,8 @@ network; no pretrained network can be loaded here, so both are classical and nam
   localization and the ground-truth matcher are the same named options as there); among the
   verified frames the node is the one fewest hops from the goal (then the most matches);
 - the sub-goal is `lookahead` hops ahead of the node along the plan (the sliding window);
+  with `planning: false` there is no plan (the public GNM): node and sub-goals go by the
+  temporal distance to the goal frame, greedily (`topo/image_graph.greedy_to`);
 - the waypoint is the sub-goal camera's position seen from the live camera: a planar rigid
   fit of the verified matches' 3D points (live and map sensor depth) gives the live camera in
   the node's frame, and the map run's visual odometry (`MapOdometry`: consecutive frames and
@@ -45,7 +47,7 @@ from pixelloop_bench.agents.route_reversal import MapOdometry, planar_ransac
 from pixelloop_bench.perception.pixel_geometry import lift, sample_depth
 from pixelloop_bench.perception.types import View
 from pixelloop_bench.protocol.schema import Episode
-from pixelloop_bench.topo.image_graph import ImagePlan, image_graph, plan_to
+from pixelloop_bench.topo.image_graph import ImagePlan, greedy_to, image_graph, plan_to
 from pixelloop_bench.topo.plan import Goal, nearest_depth_pixel
 
 STAGES = ("features", "localize", "subgoal", "control")
@@ -73,6 +75,7 @@ class ImageGraphAgent:
         self,
         perceive_every: int = 2,
         lookahead: int = 2,
+        planning: bool = True,
         reach: float = 0.2,
         via_floor: bool = True,
         live_matcher: dict | None = None,
@@ -88,6 +91,7 @@ class ImageGraphAgent:
             raise ValueError(f"reach must be > 0 metres, got {reach}")
         self.perceive_every, self.lookahead, self.reach = int(perceive_every), int(lookahead), reach
         self.via_floor = bool(via_floor)
+        self.planning = bool(planning)
         self.live_matcher = dict(live_matcher or {})
         self.localizer_config = LocalizerConfig(**(localizer or {}))
         self.driver = CostmapDriver(**(controller or {}))
@@ -107,7 +111,8 @@ class ImageGraphAgent:
         graph_key = f"image-graph/{navmap.loop_source}"
         if graph_key not in navmap.shared:
             navmap.shared[graph_key] = image_graph(len(navmap.run), navmap.loops.as_tuples())
-        self.plan: ImagePlan = plan_to(navmap.shared[graph_key], episode.goal_frame)
+        plan = plan_to if self.planning else greedy_to
+        self.plan: ImagePlan = plan(navmap.shared[graph_key], episode.goal_frame)
         self.goal_point = self._goal_point(episode, context)
         self.driver.reset(context.sensor.camera_height)
         if self.backtrack is not None:

@@ -4,6 +4,12 @@ one hop (the temporal distance a GNM-style model predicts, counted instead of le
 
 A loop closes a loop between two whole images: planning over it can take the shortcut, but
 unlike the pixel-level map it says nothing about which part of either image leads on.
+
+`plan_to` plans (Dijkstra over hops, as GNM-Adapted does); `greedy_to` does not (as the public
+GNM): the distance to the goal is the temporal one, frames apart in the map run, and the next
+frame is the neighbour, along the run or across a loop, that is fewest frames from the goal.
+A loop is then taken only where it lands nearer the goal in time; one that needs a step away
+from the goal first is never found.
 """
 
 from __future__ import annotations
@@ -55,3 +61,23 @@ def plan_to(adjacency: csr_matrix, goal: int) -> ImagePlan:
     nxt = np.where(pred >= 0, pred, -1).astype(np.intp)
     nxt[int(goal)] = -1
     return ImagePlan(int(goal), hops, nxt)
+
+
+def greedy_to(adjacency: csr_matrix, goal: int) -> ImagePlan:
+    """Temporal distances |f - goal| and each frame's greedy next hop: the neighbour nearest
+    the goal in time (along the run, one frame nearer, is always a candidate)."""
+    n = adjacency.shape[0]
+    if not 0 <= goal < n:
+        raise ValueError(f"goal frame {goal} outside the map run's {n} frames")
+    frames = np.arange(n)
+    distance = np.abs(frames - goal).astype(np.float64)
+    nxt = np.full(n, -1, np.intp)
+    indptr, indices = adjacency.indptr, adjacency.indices
+    for f in frames:
+        neighbours = indices[indptr[f] : indptr[f + 1]]
+        if f == goal or not len(neighbours):
+            continue
+        best = neighbours[np.argmin(distance[neighbours])]
+        if distance[best] < distance[f]:
+            nxt[f] = best
+    return ImagePlan(int(goal), distance, nxt)
