@@ -278,9 +278,8 @@ class PixelLoopAgent:
         if back == 0.0 and perceive:
             self.anchor()
             back = self.reversal.look_back()
-        elif back is None and perceive and self.reversal is not None and self.reversal.follow:
-            if self.reversal.active:  # only from a fit: a guess would turn the path about
-                self.remeasure(fallback=False)
+        elif perceive and back is None and self.reversal is not None and self.reversal.following:
+            self.remeasure(fallback=False)  # only from a fit: a guess turns the path about
         if look is not None:
             action, debug = self.driver.turn(costmap, depth, intr, odometry, float(look[1]))
         elif back is not None:

@@ -183,6 +183,11 @@ class RouteReversal:
         return bool(self._path)
 
     @property
+    def following(self) -> bool:
+        """Driving back with `follow`: every localization on the way re-measures the path."""
+        return self.follow and self.active
+
+    @property
     def pose(self) -> np.ndarray:
         return self._pose.copy()
 
