@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pixelloop_bench.agents.backtrack import Backtracker
-from pixelloop_bench.agents.bev import ObstacleGrid, birds_eye, free_segments
+from pixelloop_bench.agents.bev import ObstacleGrid, birds_eye, free_segments, keeps_clear
 from pixelloop_bench.agents.care import CARE
 from pixelloop_bench.agents.controller import WaypointController
 from pixelloop_bench.agents.driving import CostmapDriver
@@ -260,3 +260,46 @@ def test_a_blocked_heading_is_not_driven_into_again_after_the_stuck_turn():
     assert marked["mode"] == "waypoints"
     blocked = -math.copysign(math.radians(45), driver.recovery._direction)
     assert abs(bearing["marked"] - blocked) > abs(bearing["plain"] - blocked) + math.radians(30)
+
+
+def _wall_end() -> np.ndarray:
+    """Obstacle points, 5 cm apart as the floor memory keeps them, of a wall on the robot's
+    right whose end is just ahead of it: the wall's face runs 0.09 m from the robot's centre,
+    its end face 0.1 m ahead."""
+    side = np.stack([np.arange(-1.0, 0.1, 0.05), np.full(22, -0.09)], axis=1)
+    end = np.stack([np.full(29, 0.1), np.arange(-0.09, -1.5, -0.05)], axis=1)
+    return np.concatenate([side, end])
+
+
+def _closest(obstacles: np.ndarray, target: np.ndarray, upto: float) -> float:
+    s = np.linspace(0.0, upto, 200)[:, None] * target / np.linalg.norm(target)
+    return float(np.linalg.norm(s[:, None] - obstacles[None], axis=2).min())
+
+
+def test_the_first_stretch_comes_no_nearer_to_a_wall_end_the_robot_is_pressed_against():
+    wall = _wall_end()
+    into, along, away = np.array([1.0, -0.35]), np.array([1.0, 0.0]), np.array([0.3, 1.0])
+    ok = keeps_clear(wall, np.stack([into, along, away]), leave=0.25, radius=0.1)
+    assert _closest(wall, into, 0.25) < 0.06  # round the end: nearer than it stands (0.09)
+    assert ok.tolist() == [False, True, True]
+    # away from obstacles every path is free; with no radius the rule is off
+    assert keeps_clear(wall + [5.0, 0.0], into[None], 0.25, 0.1).all()
+    assert keeps_clear(wall, into[None], 0.25, radius=0.0).all()
+
+
+def test_the_controller_does_not_cut_round_a_wall_end_it_is_pressed_against():
+    """The cheapest floor lies beyond the wall's end, to the right: straight at it the path
+    grazes the end (the robot would stick there); it heads further out instead."""
+    wall = _wall_end()
+    xs, ys = np.meshgrid(np.arange(0.3, 2.5, 0.1), np.arange(-2.0, 2.0, 0.1))
+    floor = np.stack([xs.ravel(), ys.ravel()], axis=1)
+    floor = floor[ObstacleGrid(wall).blocked(floor, 0.15) == 0]
+    cost = np.linalg.norm(floor - [0.8, -1.5], axis=1)
+    chosen = {}
+    for radius in (0.0, 0.1):
+        ctl = WaypointController(radius=radius)
+        chosen[radius] = ctl.waypoints(floor, cost, ObstacleGrid(wall))[-1]
+    # the robot stands 0.09 m from the wall; the rule allows 1 cm less (and samples the path)
+    assert _closest(wall, chosen[0.0], 0.25) < 0.065  # the old rule: round the end
+    assert _closest(wall, chosen[0.1], 0.25) > 0.075
+    assert chosen[0.1][1] > chosen[0.0][1]  # further left, out past the end

@@ -98,3 +98,30 @@ def free_segments(
     check = s * length[:, None] >= leave
     blocked = grid.blocked(pts.reshape(-1, 2), safety).reshape(len(targets), n)
     return ~(blocked & check).any(axis=1)
+
+
+def keeps_clear(
+    obstacles: np.ndarray,
+    targets: np.ndarray,
+    leave: float,
+    radius: float,
+    tolerance: float = 0.01,
+) -> np.ndarray:
+    """For each target, whether the first `leave` metres of the straight path to it keep
+    `radius` metres (the robot's own) from every obstacle point, or, where the robot already
+    stands nearer than that, come no nearer: a robot pressed against a wall's end can still
+    back away from it, but does not push on into the corner it is stuck at."""
+    ok = np.ones(len(targets), bool)
+    if len(targets) == 0 or len(obstacles) == 0:
+        return ok
+    near = obstacles[np.linalg.norm(obstacles, axis=1) < leave + radius]
+    if len(near) == 0:
+        return ok
+    sq = (near**2).sum(axis=1)
+    limit = min(radius, float(np.sqrt(sq.min())) - tolerance)
+    length = np.linalg.norm(targets, axis=1)
+    unit = targets / np.maximum(length, 1e-9)[:, None]
+    along = near @ unit.T  # (N, T): each point's position along each path
+    t = np.clip(along, 0.0, np.minimum(length, leave)[None, :])  # nearest point on the stretch
+    gap2 = sq[:, None] - 2.0 * t * along + t**2
+    return gap2.min(axis=0) >= limit * abs(limit)

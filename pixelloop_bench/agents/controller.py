@@ -4,7 +4,8 @@ The costmap gives, per pixel, the remaining path length to the goal (inf where u
 controller keeps the floor points it sees, with their costs, in a short odometry-carried
 memory (the camera does not see the floor within ~1.2 m), picks the remembered or visible
 floor point of lowest cost that it can drive to in a straight line (obstacles stay `safety`
-metres away) within a horizon, lays a rollout of waypoints towards it, adjusts them with CARE
+metres away; within the first metres, the robot's radius, or no nearer than it stands)
+within a horizon, lays a rollout of waypoints towards it, adjusts them with CARE
 and turns the first ones into (forward, turn) within the per-step limits, smoothed. With no
 usable floor it turns towards the side of the image whose costs are lower, or searches.
 """
@@ -16,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pixelloop_bench.agents.bev import ObstacleGrid, birds_eye, free_segments
+from pixelloop_bench.agents.bev import ObstacleGrid, birds_eye, free_segments, keeps_clear
 from pixelloop_bench.agents.care import CARE
 from pixelloop_bench.agents.memory import FloorMemory
 from pixelloop_bench.sim.camera import Intrinsics
@@ -30,7 +31,8 @@ class WaypointController:
     horizon: float = 2.5
     min_range: float = 0.2
     safety: float = 0.15
-    leave: float = 0.25  # metres next to the robot where the free-path check is not applied
+    leave: float = 0.25  # metres next to the robot where the `safety` margin is not applied
+    radius: float = 0.1  # the robot's: what the path keeps from obstacles within `leave`
     n_waypoints: int = 5
     turn_in_place: float = 0.6
     smoothing: float = 0.4
@@ -57,6 +59,7 @@ class WaypointController:
         for lo in range(0, len(idx), self.max_candidates):  # cheapest first, in chunks
             chunk = idx[lo : lo + self.max_candidates]
             free = chunk[free_segments(grid, floor[chunk], self.safety, self.leave)]
+            free = free[keeps_clear(grid.points, floor[free], self.leave, self.radius)]
             if len(free):
                 target = floor[free[0]]  # sorted by cost: the lowest reachable
                 break
