@@ -3,6 +3,7 @@ behaviour: on a tiny scene whose route makes a long detour, loops shorten the wa
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from pathlib import Path
@@ -15,7 +16,7 @@ from pixelloop_bench.agents.registry import load_agent_spec
 from pixelloop_bench.eval.nav_tables import loop_gains, nav_table, seed_spread, write_nav_tables
 from pixelloop_bench.eval.runner import EpisodeRunner, SensorDepth, draw_name
 from pixelloop_bench.paths import repo_root
-from pixelloop_bench.protocol.schema import load_protocol
+from pixelloop_bench.protocol.schema import Episode, load_protocol
 
 ROOT = repo_root()
 
@@ -164,12 +165,18 @@ def smoke():
 
 
 def _run(
-    smoke, cache_dir, episode_id: str, loops: str, baseline: str = "pixelloop.yaml", **options
+    smoke,
+    cache_dir,
+    episode_id: str | Episode,
+    loops: str,
+    baseline: str = "pixelloop.yaml",
+    **options,
 ) -> dict:
     spec = load_agent_spec(ROOT / "baselines" / baseline).with_options(loop_source=loops, **options)
     runner = EpisodeRunner(spec, smoke, cache_dir)
+    episode = episode_id if isinstance(episode_id, Episode) else None
     try:
-        return runner(next(e for e in smoke.episodes if e.id == episode_id))
+        return runner(episode or next(e for e in smoke.episodes if e.id == episode_id))
     finally:
         runner.close()
 
@@ -185,24 +192,52 @@ def _start_cost(smoke, cache_dir, episode, loops: str) -> float:
     return float(np.min(navmap.goal_plan(episode, smoke.sensor).costmap(episode.start_frame)))
 
 
+def _shortcut_episode(smoke, cache_dir) -> Episode:
+    """tiny_corridor from map frame 75 to the goal seen in map frame 6: 4.9 m apart, and every
+    map frame within 1 m of the start at least 3x as far along the route. (The smoke
+    protocol's shortcut episodes are none: the route passes each start again nearer the goal,
+    tiny_corridor-g1-s0's at frame 84, and an agent localizes on any frame it sees.)"""
+    from pixelloop_bench.mapping.maprun import load_map_run
+    from pixelloop_bench.protocol.generate import ProtocolConfig, goal_pixel
+    from pixelloop_bench.scenes.scene import load_scene
+
+    scene = load_scene("tiny_corridor", cache_dir)
+    run = load_map_run(scene, smoke.sensor, cache_dir=cache_dir)
+    start, goal = 75, 6
+    u, v, point = goal_pixel(scene, run, goal, ProtocolConfig(name="smoke").goal_depth)
+    x, y, yaw = (float(c) for c in run.states[start])
+    d0 = scene.oracle.geodesic_distance((x, y), point)
+    near = np.flatnonzero(np.hypot(*(run.states[:, :2] - [x, y]).T) < 1.0)
+    assert min(run.route_distance(k, goal) for k in near) > 3 * d0
+    base = next(e for e in smoke.episodes if e.scene == "tiny_corridor")
+    return dataclasses.replace(
+        base,
+        id="tiny_corridor-f75-f6",
+        start_frame=start,
+        start_pose=(x, y, yaw),
+        goal_frame=goal,
+        goal_pixel=(u, v),
+        goal_position=tuple(float(c) for c in point),
+        d0=round(d0, 4),
+        detour_ratio=round(run.route_distance(start, goal) / d0, 4),
+    )
+
+
 def test_loops_shorten_a_shortcut_episode(smoke, cache_dir):
-    """tiny_corridor-g1-s0: the route between start and goal frames is ~8x the geodesic.
-    Without loops the map leads the long way round; with the oracle's loops the map knows the
-    shortcut and the agent reaches the goal. Route reversal is off in both runs: the route
-    starts near this goal, and driving back to its first frames would reach it without loops
-    too (the loops are what this compares)."""
-    episode = next(e for e in smoke.episodes if e.id == "tiny_corridor-g1-s0")
-    assert episode.detour_ratio > 4
+    """Without loops the map leads the long way round; with the oracle's loops it knows the
+    shortcut, and the agent reaches the goal in fewer steps (95 against 204 when written).
+    Route reversal is off in both runs: what this compares is the loops."""
+    episode = _shortcut_episode(smoke, cache_dir)
     with_cost = _start_cost(smoke, cache_dir, episode, "gt-covisibility")
     without_cost = _start_cost(smoke, cache_dir, episode, "none")
     assert with_cost < 0.5 * without_cost
     assert with_cost < 3 * episode.d0
     params = {**load_agent_spec(ROOT / "baselines" / "pixelloop.yaml").params, "reverse": False}
-    with_loops = _run(smoke, cache_dir, episode.id, "gt-covisibility", params=params)
-    without = _run(smoke, cache_dir, episode.id, "none", params=params)
+    with_loops = _run(smoke, cache_dir, episode, "gt-covisibility", params=params)
+    without = _run(smoke, cache_dir, episode, "none", params=params)
     assert with_loops["error"] is None and without["error"] is None
     assert with_loops["success"]
-    assert with_loops["steps"] < without["steps"]
+    assert with_loops["steps"] < 0.75 * without["steps"]
     assert with_loops["agent_stats"]["localized"] > 0.6 * with_loops["agent_stats"]["perceived"]
 
 
