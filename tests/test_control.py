@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from pixelloop_bench.agents.backtrack import Backtracker
-from pixelloop_bench.agents.bev import ObstacleGrid, birds_eye, free_segments, keeps_clear
+from pixelloop_bench.agents.bev import (
+    ObstacleGrid,
+    birds_eye,
+    free_segments,
+    keeps_clear,
+    too_near,
+)
 from pixelloop_bench.agents.care import CARE
 from pixelloop_bench.agents.controller import WaypointController
 from pixelloop_bench.agents.driving import CostmapDriver
@@ -303,3 +309,40 @@ def test_the_controller_does_not_cut_round_a_wall_end_it_is_pressed_against():
     assert _closest(wall, chosen[0.0], 0.25) < 0.065  # the old rule: round the end
     assert _closest(wall, chosen[0.1], 0.25) > 0.075
     assert chosen[0.1][1] > chosen[0.0][1]  # further left, out past the end
+
+
+def _wall_too_near_on_the_right() -> np.ndarray:
+    """Open floor, with no depth on the image's right half (a wall nearer than the sensor's
+    minimum range hides it) and speckle holes everywhere."""
+    depth = render_depth(scene_points(), camera_pose(0.0, 0.0, 0.0, 0.9))
+    depth[:, 80:] = np.nan
+    depth[np.random.default_rng(0).random(depth.shape) < 0.1] = np.nan
+    return depth
+
+
+def test_missing_near_floor_depth_is_an_obstacle_too_near_to_see():
+    depth = _wall_too_near_on_the_right()
+    pts = too_near(depth, INTR, 0.9)
+    bearing = np.degrees(np.arctan2(pts[:, 1], pts[:, 0]))
+    assert len(pts) == 80 and np.allclose(np.linalg.norm(pts, axis=1), 0.15)
+    assert bearing.max() <= 0.0 and bearing.min() > -45.0  # the right half of the view
+    assert len(too_near(render_depth(scene_points(), camera_pose(0, 0, 0, 0.9)), INTR, 0.9)) == 0
+    plain, blind = birds_eye(depth, INTR, 0.9), birds_eye(depth, INTR, 0.9, blind_near=True)
+    assert len(blind.obstacles) == len(plain.obstacles) + 40  # every second column
+
+
+def test_the_controller_does_not_head_into_what_is_too_near_to_see():
+    """The cheapest floor in view lies at the edge of what hides the right half of the view:
+    straight at it the path brushes that; seeing it as an obstacle, the path keeps clear."""
+    depth = _wall_too_near_on_the_right()
+    u = np.mgrid[0:120, 0:160][1]
+    costmap = (10.0 - 0.05 * u).astype(np.float32)  # lower to the right
+    near = too_near(depth, INTR, 0.9)
+    clearance = {}
+    for blind in (False, True):
+        ctl = WaypointController(blind_near=blind)
+        _, debug = ctl.act(costmap, depth, INTR, np.zeros(3))
+        assert debug["mode"] == "waypoints"
+        clearance[blind] = _closest(near, debug["waypoints"][-1], 0.25)
+    assert clearance[False] < 0.05
+    assert clearance[True] >= 0.09

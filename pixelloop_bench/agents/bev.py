@@ -18,6 +18,7 @@ FLOOR_BAND = 0.06  # metres around the floor that count as floor
 OBSTACLE_TOP = 1.5  # agent height: anything lower than this in front of it is an obstacle
 CELL = 0.05  # occupancy grid cell (metres)
 REACH = 4.0  # the grid spans [-REACH, REACH] around the robot on both axes
+NEAR = 0.15  # metres: where something nearer than the depth sensor reaches is placed
 
 
 @dataclass(frozen=True)
@@ -33,8 +34,11 @@ def birds_eye(
     camera_height: float,
     stride: int = 2,
     max_range: float = REACH,
+    blind_near: bool = False,
 ) -> BirdsEye:
-    """Floor and obstacle points from every `stride`-th pixel with valid depth in range."""
+    """Floor and obstacle points from every `stride`-th pixel with valid depth in range; with
+    `blind_near`, obstacles also where the depth is missing because something is too near
+    (`too_near`, every `stride`-th column)."""
     pts = backproject(depth, intr)[::stride, ::stride]
     h, w = depth.shape
     rows, cols = np.mgrid[0:h:stride, 0:w:stride]
@@ -45,7 +49,40 @@ def birds_eye(
     xy = np.stack([pts[:, 2], -pts[:, 0]], axis=1)  # forward, left
     floor = ok & (np.abs(height) < FLOOR_BAND)
     obstacle = ok & (height >= FLOOR_BAND) & (height < OBSTACLE_TOP)
-    return BirdsEye(xy[floor], flat[floor], xy[obstacle])
+    obstacles = xy[obstacle]
+    if blind_near:
+        near = too_near(depth, intr, camera_height, stride=stride)
+        obstacles = np.concatenate([obstacles, near])
+    return BirdsEye(xy[floor], flat[floor], obstacles)
+
+
+def too_near(
+    depth: np.ndarray,
+    intr: Intrinsics,
+    camera_height: float,
+    floor_within: float = 2.5,
+    share: float = 0.5,
+    at: float = NEAR,
+    stride: int = 1,
+) -> np.ndarray:
+    """Robot-frame points, `at` metres out, on the bearings of the image columns whose rows
+    that look at the floor within `floor_within` metres have mostly no depth: that floor is
+    always in the sensor's range, so what hides it is nearer than the sensor reaches (a wall
+    end the robot is pressed against: the D435-class sensor reports nothing under 0.2 m).
+    Every `stride`-th column."""
+    h, w = depth.shape
+    rows = np.arange(h)
+    below = (rows - intr.cy) / intr.fy  # tangent of each row's ray below the horizon
+    with np.errstate(divide="ignore"):
+        floor_at = np.where(below > 0, camera_height / np.maximum(below, 1e-9), np.inf)
+    near_rows = floor_at <= floor_within
+    if not near_rows.any():
+        return np.zeros((0, 2))
+    band = depth[near_rows][:, ::stride]
+    missing = ~np.isfinite(band) | (band <= 0)
+    cols = stride * np.flatnonzero(missing.mean(axis=0) >= share)
+    bearing = np.arctan2(intr.cx - cols, intr.fx)  # left of the optical axis is positive
+    return np.stack([at * np.cos(bearing), at * np.sin(bearing)], axis=1)
 
 
 @dataclass

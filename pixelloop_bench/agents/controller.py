@@ -33,6 +33,7 @@ class WaypointController:
     safety: float = 0.15
     leave: float = 0.25  # metres next to the robot where the `safety` margin is not applied
     radius: float = 0.1  # the robot's: what the path keeps from obstacles within `leave`
+    blind_near: bool = False  # obstacles where depth is missing for being too near (bev)
     n_waypoints: int = 5
     turn_in_place: float = 0.6
     smoothing: float = 0.4
@@ -117,7 +118,7 @@ class WaypointController:
     ) -> dict:
         """Carry the floor memory by the last step's odometry and add this view to it; the
         bird's-eye view and the remembered obstacles."""
-        bev = birds_eye(depth, intr, self.camera_height)
+        bev = birds_eye(depth, intr, self.camera_height, blind_near=self.blind_near)
         self.memory.move(odometry)
         self.memory.add(bev.floor, costmap.reshape(-1)[bev.floor_pixels], bev.obstacles)
         return {"bev": bev, "obstacles": self.memory.obstacles()}
