@@ -2,8 +2,9 @@
 # the floor within 2.5 m (always in the sensor's range unless something nearer than its 0.2 m
 # minimum hides it), an obstacle 0.15 m out on their bearings (agents/bev.too_near): a wall
 # end the robot is pressed against is otherwise invisible, and once the floor memory has
-# forgotten it (40 steps) the robot pushes into it for hundreds of steps. Not yet compared on
-# the tuning protocol.
+# forgotten it (40 steps) the robot pushes into it for hundreds of steps. Tuning protocol,
+# detected loops, first 10 episodes (stopped there): 2 against the default's 7, 5 lost, none
+# gained: harmful as it is.
 name: PixelLoop-blind-near
 agent: pixelloop
 loop_source: detected
