@@ -73,8 +73,7 @@ def too_near(
     h, w = depth.shape
     rows = np.arange(h)
     below = (rows - intr.cy) / intr.fy  # tangent of each row's ray below the horizon
-    with np.errstate(divide="ignore"):
-        floor_at = np.where(below > 0, camera_height / np.maximum(below, 1e-9), np.inf)
+    floor_at = np.where(below > 0, camera_height / np.maximum(below, 1e-9), np.inf)
     near_rows = floor_at <= floor_within
     if not near_rows.any():
         return np.zeros((0, 2))
