@@ -18,6 +18,13 @@ params:
   # protocol, detected loops: 30 of 48 episodes against 26, 7 gained and 3 lost; episodes
   # whose goal lies back along the route: 15 of 27 against 10)
   reverse: true
+  # once the reference is cheap (the goal within 3 m by the map's costs), fit the live view
+  # to the goal frame (directly, or through the reference and the map run's odometry) and
+  # drive to the goal point it shows: near the goal the camera does not see the floor it
+  # should drive to (tuning protocol, detected loops: 31 of 48, the same episodes as
+  # without, SPL-A 44.4 as without; the failure it removes was seen in a benchmark run: a
+  # robot passing its goal 0.5 m to the side and driving on along the route)
+  home: true
   reference_share: 0.15
   densify_reference: true
   # the live image's matcher (candidates verified sparse, the reference densified)

@@ -15,6 +15,11 @@ are cheaper (`agents/route_reversal.py`). With `look_around` it first turns a fu
 sets off from the best-scoring heading (`agents/look_around.py`), driving back only if no
 view it found is cheaper than the frames behind.
 
+With `home`, once the reference is cheap (the goal is near by the map's costs), the live view
+is fitted to the goal frame and the robot drives to the goal point that frame shows, placed
+in its odometry frame (`agents/goal_homing.py`): near the goal the camera no longer sees the
+floor it should drive to, and the map's costs there are coarse.
+
 Perception runs every `perceive_every` steps; in between the controller's floor memory,
 carried by wheel odometry, keeps the costs it last saw. The reference is the verified
 candidate with the lowest median of its lowest 15 % matched costs (the authors' rule).
@@ -29,6 +34,7 @@ import numpy as np
 from pixelloop_bench.agents.backtrack import Backtracker
 from pixelloop_bench.agents.base import AgentContext, optional_part
 from pixelloop_bench.agents.driving import CostmapDriver
+from pixelloop_bench.agents.goal_homing import GoalHoming, goal_in_live, goal_point
 from pixelloop_bench.agents.live_matchers import (
     check_ground_truth_inputs,
     live_matchers,
@@ -65,6 +71,7 @@ class PixelLoopAgent:
         retrace: bool | dict = True,
         look_around: bool | dict = False,
         reverse: bool | dict = False,
+        home: bool | dict = False,
     ) -> None:
         if perceive_every < 1:
             raise ValueError(f"perceive_every must be >= 1, got {perceive_every}")
@@ -77,6 +84,7 @@ class PixelLoopAgent:
         self.backtrack = optional_part(Backtracker, retrace)
         self.look = optional_part(LookAround, look_around)
         self.reversal = optional_part(RouteReversal, reverse)
+        self.homing = optional_part(GoalHoming, home)
         self.debug: dict = {}
         self.timings: dict[str, float] = {}
 
@@ -99,7 +107,15 @@ class PixelLoopAgent:
             self.look.reset()
         if self.reversal is not None:
             self.reversal.reset()
+        if self.reversal is not None or self.homing is not None:
             self._odometry = MapOdometry(navmap)
+        self._goal_point = None
+        if self.homing is not None:
+            self.homing.reset()
+            if context.intrinsics == navmap.run.intrinsics:  # the fits assume one camera
+                goal = self.plan.goal
+                depth = navmap.view(goal.frame).depth
+                self._goal_point = goal_point(depth, goal.pixel, navmap.run.intrinsics)
         self._start = None  # (reference, view, score, pose) at the first localization
         self._first = True  # no localization yet this episode
         self._step = 0
@@ -114,6 +130,8 @@ class PixelLoopAgent:
             "reversals": 0,
             "anchors": 0,
             "recoveries": 0,  # stuck-rule turns
+            "goal_fixes": 0,  # goal homing: estimates of the goal point, and those dropped
+            "goal_drops": 0,
         }
 
     def choose_reference(
@@ -218,6 +236,25 @@ class PixelLoopAgent:
         self.counts["anchors"] = self.reversal.anchors
         return True
 
+    def look_for_goal(self) -> None:
+        """Near the goal by the map's costs: place the goal point in the odometry frame from
+        a fit of the live view to the goal frame (see `agents/goal_homing`)."""
+        if self._goal_point is None or not self.homing.wants(self.debug["score"]):
+            return
+        t = time.perf_counter()
+        goal = self.plan.goal
+        xy = goal_in_live(
+            self._odometry,
+            self._view,
+            self.debug["reference"],
+            goal.frame,
+            self._goal_point,
+            self.homing.chain,
+            self.homing.min_inliers,
+        )
+        self.homing.measure(xy)
+        self.timings["localize"] += time.perf_counter() - t
+
     def first_localization(self, depth: np.ndarray) -> None:
         """Facing away from the goal? Look around (`look_around`), or drive back along the
         route at once (`reverse` alone), or both: drive back if looking around finds no
@@ -251,6 +288,8 @@ class PixelLoopAgent:
             self.look.move(odometry)
         if self.reversal is not None:
             self.reversal.move(odometry)
+        if self.homing is not None:
+            self.homing.move(odometry)
         if perceive:
             costmap = self.perceive(observation["rgb"], depth)
             if self.debug["reference"] is not None:
@@ -265,6 +304,8 @@ class PixelLoopAgent:
                 if self.look is not None:
                     self.look.observe(self.debug["score"])
                     self.counts["looked_around"] = self.look.looked
+                if self.homing is not None:
+                    self.look_for_goal()
         else:
             costmap = np.full(depth.shape, np.inf, np.float32)
         t0 = time.perf_counter()
@@ -287,11 +328,15 @@ class PixelLoopAgent:
         else:
             target = None if self.reversal is None else self.reversal.target()
             reversing = target is not None
+            homing = False
+            if target is None and self.homing is not None:
+                target = self.homing.target()
+                homing = target is not None
             if target is None and self.backtrack is not None:
                 target = self.backtrack.target()
-            action, debug = self.driver.act(costmap, depth, intr, odometry, target)
-            if reversing and debug["mode"] == "retrace":
-                debug["mode"] = "reverse"
+            action, debug = self.driver.act(costmap, depth, intr, odometry, target, homing)
+            if debug["mode"] == "retrace" and (reversing or homing):
+                debug["mode"] = "reverse" if reversing else "home"
             if debug["mode"] == "recovery" and self.reversal is not None:
                 self.reversal.stop()  # blocked: the odometry path has drifted into a wall
         if self.backtrack is not None:
@@ -300,5 +345,8 @@ class PixelLoopAgent:
         self.timings["control"] += time.perf_counter() - t0
         self.counts["global_searches"] = self.localizer.global_searches
         self.counts["recoveries"] = self.driver.recovery.triggered
+        if self.homing is not None:
+            self.counts["goal_fixes"] = self.homing.measured
+            self.counts["goal_drops"] = self.homing.dropped
         self.debug.update(costmap=costmap if perceive else None, perceived=perceive, **debug)
         return action
