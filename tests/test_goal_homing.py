@@ -6,7 +6,6 @@ import math
 import numpy as np
 import pytest
 
-from pixelloop_bench.agents import goal_homing
 from pixelloop_bench.agents.goal_homing import GoalHoming, goal_in_live, goal_point
 from pixelloop_bench.sim.camera import Intrinsics
 
@@ -46,14 +45,20 @@ def test_goal_in_live_places_a_map_frames_pixel_seen_from_a_later_frame(tiny_run
 
 
 class ChainOnly:
-    """Map odometry with known steps between consecutive map frames: each moves the camera
-    0.5 m forward."""
+    """Map odometry whose live view fits reference frame 5 only (not the goal frame), with
+    known steps between consecutive map frames: each moves the camera 0.5 m forward."""
 
     def features(self, view):
         return "live"
 
+    def __init__(self, live_to_reference: np.ndarray) -> None:
+        self.live_to_reference = live_to_reference
+
     def frame(self, i: int):
         return i
+
+    def pose(self, a, b, min_inliers, fallback):
+        return self.live_to_reference if (a, b) == ("live", 5) else None
 
     def step(self, k: int) -> np.ndarray:
         t = np.eye(4)
@@ -61,16 +66,11 @@ class ChainOnly:
         return t
 
 
-def test_goal_in_live_chains_through_the_reference_by_map_odometry(monkeypatch):
-    """The live view fits reference frame 5 only (not the goal frame), 1 m behind it."""
+def test_goal_in_live_chains_through_the_reference_by_map_odometry():
+    """The live camera stands 1 m behind reference frame 5."""
     live_to_reference = np.eye(4)
     live_to_reference[2, 3] = -1.0
-
-    def fit(odometry, a, b, min_inliers):
-        return live_to_reference if (a, b) == ("live", 5) else None
-
-    monkeypatch.setattr(goal_homing, "planar_pose", fit)
-    odometry = ChainOnly()
+    odometry = ChainOnly(live_to_reference)
     point = np.array([0.2, 0.9, 1.0])  # 1 m ahead of the goal frame's camera, 0.2 m right
     ahead = goal_in_live(odometry, None, 5, 7, point, chain=8)  # goal frame 1 m further on
     assert ahead == pytest.approx([3.0, -0.2])

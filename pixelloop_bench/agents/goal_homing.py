@@ -18,7 +18,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pixelloop_bench.agents.odometry_frame import from_robot, integrate, to_robot
-from pixelloop_bench.agents.route_reversal import planar_ransac
 from pixelloop_bench.loops.odometry import chained_pose
 from pixelloop_bench.perception.types import View
 
@@ -45,17 +44,6 @@ def camera_to_robot(point: np.ndarray) -> np.ndarray:
     return np.array([point[2], -point[0]])
 
 
-def planar_pose(odometry, a, b, min_inliers: int) -> np.ndarray | None:
-    """Transform from a's camera to b's by a planar rigid fit of their matched keypoints' 3D
-    points, None with fewer than `min_inliers` agreeing (no PnP fallback: a wrong goal point
-    leads the robot astray, a missing one only leaves it to the costmap)."""
-    pairs = odometry.checker.matches(a, b)
-    pa, oka = odometry.points(a, a.keypoints[pairs[:, 0]])
-    pb, okb = odometry.points(b, b.keypoints[pairs[:, 1]])
-    ok = oka & okb
-    return planar_ransac(pa[ok], pb[ok], min_inliers=min_inliers)
-
-
 def goal_in_live(
     odometry,
     live: View,
@@ -68,10 +56,14 @@ def goal_in_live(
     """Robot-frame position of the goal frame's camera-frame `point` seen from the live view:
     fitted to the goal frame directly, else through `reference` when it is within `chain`
     frames of the goal frame (the map run's odometry between them); None without a fit."""
+    # no PnP fallback: a wrong goal point leads the robot astray, a missing one only leaves
+    # it to the costmap
     live_features = odometry.features(live)
-    t = planar_pose(odometry, live_features, odometry.frame(goal_frame), min_inliers)
+    t = odometry.pose(live_features, odometry.frame(goal_frame), min_inliers, fallback=False)
     if t is None and reference != goal_frame and abs(reference - goal_frame) <= chain:
-        t_live_ref = planar_pose(odometry, live_features, odometry.frame(reference), min_inliers)
+        t_live_ref = odometry.pose(
+            live_features, odometry.frame(reference), min_inliers, fallback=False
+        )
         lo, hi = sorted((reference, goal_frame))
         steps = [None] * lo + [odometry.step(k) for k in range(lo, hi)]
         t_lo_hi = chained_pose(steps, lo, hi)

@@ -101,15 +101,20 @@ class MapOdometry:
         y = (uv[:, 1] - intr.cy) / intr.fy * z
         return np.stack([x, y, z], axis=1), f.valid[vi, ui]
 
-    def pose(self, a: FrameFeatures, b: FrameFeatures) -> np.ndarray | None:
+    def pose(
+        self, a: FrameFeatures, b: FrameFeatures, min_inliers: int = 6, fallback: bool = True
+    ) -> np.ndarray | None:
         """Transform from a's camera to b's: a planar rigid fit of the matched keypoints' 3D
-        points (both frames have depth; the robot moves on the floor), else PnP."""
+        points (both frames have depth; the robot moves on the floor) that at least
+        `min_inliers` agree with, else (with `fallback`) PnP."""
         pairs = self.checker.matches(a, b)
         pa, oka = self.points(a, a.keypoints[pairs[:, 0]])
         pb, okb = self.points(b, b.keypoints[pairs[:, 1]])
         ok = oka & okb
-        t = planar_ransac(pa[ok], pb[ok])
-        return t if t is not None else self.checker.best_pose(a, b)[0]
+        t = planar_ransac(pa[ok], pb[ok], min_inliers=min_inliers)
+        if t is None and fallback:
+            t = self.checker.best_pose(a, b)[0]
+        return t
 
     def step(self, k: int) -> np.ndarray | None:
         """Transform from map frame k's camera to frame k + 1's (None where no fit is found)."""
