@@ -90,6 +90,30 @@ def test_classical_cached_features_give_the_same_matches(adjacent_matches, match
     np.testing.assert_array_equal(m.pixels_b, m2.pixels_b)
 
 
+def test_densifying_a_verified_pair_gives_what_match_features_gives(adjacent_matches, matcher):
+    """The agent verifies candidates sparse and densifies only the chosen one from the pose
+    its verification found: the same matches as matching that pair densified at once."""
+    import cv2
+
+    sparse = ClassicalMatcher(replace(matcher.params, densify=False))
+    for _, _, a, b, _ in adjacent_matches[:4]:
+        fa, fb = matcher.features(a), matcher.features(b)
+        cv2.setRNGSeed(7)
+        once = matcher.match_features(fa, fb, a, b)
+        cv2.setRNGSeed(7)
+        verified, pose = sparse.verify_features(fa, fb, a, b)
+        assert pose is not None and pose.inliers >= len(verified) > 0
+        cv2.setRNGSeed(7)
+        same_sparse = sparse.match_features(fa, fb, a, b)
+        np.testing.assert_array_equal(verified.pixels_a, same_sparse.pixels_a)
+        later = matcher.densify_verified(verified, pose, fa, fb, a, b)
+        assert len(later) > 2 * len(verified)  # densification added matches
+        for x, y in ((once.pixels_a, later.pixels_a), (once.pixels_b, later.pixels_b)):
+            np.testing.assert_array_equal(x, y)
+        np.testing.assert_allclose(once.confidence, later.confidence)
+    assert sparse.densify_verified(verified, pose, fa, fb, a, b) is verified  # densify off
+
+
 def test_classical_finds_nothing_between_unrelated_images(adjacent_matches, matcher):
     _, _, a, _, _ = adjacent_matches[0]
     rng = np.random.default_rng(0)

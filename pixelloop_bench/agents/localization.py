@@ -55,6 +55,8 @@ class LocalizerConfig:
 class Candidate:
     frame: int
     matches: Matches  # pixels_a: live image, pixels_b: map frame
+    pose: object | None = None  # the relative pose that verified them, when the matcher
+    # gives it (`verify_features`): the chosen reference is densified from it
 
 
 class GlobalDescriptors:
@@ -123,11 +125,15 @@ class VisualLocalizer:
     def verify(self, view: View, features, frames) -> list[Candidate]:
         """The frames whose matches to the live view survive verification."""
         out = []
+        keeps_pose = hasattr(self.matcher, "verify_features")
         for f in (int(f) for f in frames):
-            mf = self.map_features(f)
-            m = self.matcher.match_features(features, mf, view, self.navmap.view(f))
+            mf, mv = self.map_features(f), self.navmap.view(f)
+            if keeps_pose:
+                m, pose = self.matcher.verify_features(features, mf, view, mv)
+            else:
+                m, pose = self.matcher.match_features(features, mf, view, mv), None
             if len(m) >= self.cfg.min_matches:
-                out.append(Candidate(f, m))
+                out.append(Candidate(f, m, pose))
         return out
 
     def tracking_order(self, frames: np.ndarray, k: int) -> list[int]:

@@ -172,10 +172,13 @@ class PixelLoopAgent:
         ref, vals, score = chosen
         verified = len(ref.matches)  # the sparse, verified matches (before densification)
         if self.densify_reference and self._dense_matcher is not self.matcher:
-            mf = self.localizer.map_features(ref.frame)
-            dense = self._dense_matcher.match_features(
-                features, mf, view, self.navmap.view(ref.frame)
-            )
+            mf, mv = self.localizer.map_features(ref.frame), self.navmap.view(ref.frame)
+            if ref.pose is not None and hasattr(self._dense_matcher, "densify_verified"):
+                dense = self._dense_matcher.densify_verified(
+                    ref.matches, ref.pose, features, mf, view, mv
+                )
+            else:
+                dense = self._dense_matcher.match_features(features, mf, view, mv)
             if len(dense) >= len(ref.matches):
                 px = dense.pixels_b
                 ref = Candidate(ref.frame, dense)

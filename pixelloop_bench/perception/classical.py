@@ -213,6 +213,52 @@ class ClassicalMatcher:
 
     def match_features(self, fa: ViewFeatures, fb: ViewFeatures, a: View, b: View) -> Matches:
         """Matches from precomputed features; the views give sensor depth and intrinsics."""
+        verified = self._verified_parts(fa, fb, a, b)
+        if verified is None:
+            return Matches.empty()
+        parts, pose = [verified[:3]], verified[3]
+        if self._densifies(pose):
+            parts.append(self._densify(fa, fb, a, b, pose))
+        return _unique(*(np.concatenate(x) for x in zip(*parts, strict=True)), a.intrinsics.width)
+
+    def verify_features(
+        self, fa: ViewFeatures, fb: ViewFeatures, a: View, b: View
+    ) -> tuple[Matches, RelativePose | None]:
+        """The verified keypoint matches (no densification) and the relative pose that
+        verified them, so that a chosen pair can be densified later without matching it
+        again (`densify_verified`)."""
+        verified = self._verified_parts(fa, fb, a, b)
+        if verified is None:
+            return Matches.empty(), None
+        return _unique(*verified[:3], a.intrinsics.width), verified[3]
+
+    def densify_verified(
+        self,
+        sparse: Matches,
+        pose: RelativePose | None,
+        fa: ViewFeatures,
+        fb: ViewFeatures,
+        a: View,
+        b: View,
+    ) -> Matches:
+        """`verify_features`' matches with this matcher's densification from their pose
+        added: what `match_features` returns, without the second descriptor search and
+        RANSAC."""
+        if not self._densifies(pose):
+            return sparse
+        dense = self._densify(fa, fb, a, b, pose)
+        parts = (sparse.pixels_a, sparse.pixels_b, sparse.confidence), dense
+        return _unique(*(np.concatenate(x) for x in zip(*parts, strict=True)), a.intrinsics.width)
+
+    def _densifies(self, pose: RelativePose | None) -> bool:
+        p = self.params
+        return p.densify and pose is not None and pose.inliers >= p.densify_min_inliers
+
+    def _verified_parts(
+        self, fa: ViewFeatures, fb: ViewFeatures, a: View, b: View
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, RelativePose | None] | None:
+        """Verified keypoint matches (pixels a, pixels b, confidence) and their pose (None
+        when the geometry check has none), or None when fewer than `min_inliers` survive."""
         p = self.params
         intr = a.intrinsics
         ia, ib, conf = nearest_matches(fa.descriptors, fb.descriptors, p.ratio, p.mutual, p.second)
@@ -224,7 +270,7 @@ class ClassicalMatcher:
         ok = inside(ra, intr) & inside(rb, intr)
         ra, rb, xb, conf = ra[ok], rb[ok], xb[ok], conf[ok]
         if len(ra) < p.min_inliers:
-            return Matches.empty()
+            return None
         pose = None
         if p.geometry in ("pnp", "planar"):
             keep, pose = self._verify_pnp(ra, rb, xb, conf, a, b)
@@ -235,12 +281,8 @@ class ClassicalMatcher:
         if p.require_depth:
             keep &= np.isfinite(sample_depth(a.depth, ra))
         if keep.sum() < p.min_inliers:
-            return Matches.empty()
-        parts = [(ra[keep].astype(np.int32), rb[keep].astype(np.int32), conf[keep])]
-        if p.densify and pose is not None and pose.inliers >= p.densify_min_inliers:
-            parts.append(self._densify(fa, fb, a, b, pose))
-        pa, pb, c = (np.concatenate(x) for x in zip(*parts, strict=True))
-        return _unique(pa, pb, c, intr.width)
+            return None
+        return ra[keep].astype(np.int32), rb[keep].astype(np.int32), conf[keep], pose
 
     def _verify_pnp(
         self,
