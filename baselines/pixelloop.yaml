@@ -27,8 +27,10 @@ params:
   home: true
   reference_share: 0.15
   densify_reference: true
-  # the live image's matcher (candidates verified sparse, the reference densified)
-  live_matcher: {max_features: 1000, densify_max_points: 800}
+  # the live image's matcher (candidates verified sparse, the reference densified); 700
+  # keypoints per image instead of 1000 (tuning protocol, detected loops: 32 of 48 episodes
+  # against 31, 4 gained and 3 lost, SPL-A 45.7 against 44.4; 1.22x the agent's speed)
+  live_matcher: {max_features: 700, densify_max_points: 800}
   localizer:
     window: 3
     # candidates matched per perception while tracking: the reference and one other in turn
