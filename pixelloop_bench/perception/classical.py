@@ -219,7 +219,7 @@ class ClassicalMatcher:
         parts, pose = [verified[:3]], verified[3]
         if self._densifies(pose):
             parts.append(self._densify(fa, fb, a, b, pose))
-        return _unique(*(np.concatenate(x) for x in zip(*parts, strict=True)), a.intrinsics.width)
+        return _unique_of(parts, a.intrinsics.width)
 
     def verify_features(
         self, fa: ViewFeatures, fb: ViewFeatures, a: View, b: View
@@ -246,9 +246,8 @@ class ClassicalMatcher:
         RANSAC."""
         if not self._densifies(pose):
             return sparse
-        dense = self._densify(fa, fb, a, b, pose)
-        parts = (sparse.pixels_a, sparse.pixels_b, sparse.confidence), dense
-        return _unique(*(np.concatenate(x) for x in zip(*parts, strict=True)), a.intrinsics.width)
+        sparse_part = (sparse.pixels_a, sparse.pixels_b, sparse.confidence)
+        return _unique_of([sparse_part, self._densify(fa, fb, a, b, pose)], a.intrinsics.width)
 
     def _densifies(self, pose: RelativePose | None) -> bool:
         p = self.params
@@ -440,6 +439,11 @@ def _verify_essential(xa: np.ndarray, xb: np.ndarray, intr: Intrinsics, px: floa
     if E is None or mask is None:
         return np.zeros(len(xa), bool)
     return mask.ravel().astype(bool)
+
+
+def _unique_of(parts: list[tuple[np.ndarray, np.ndarray, np.ndarray]], width: int) -> Matches:
+    """`_unique` of several (pixels a, pixels b, confidence) parts joined."""
+    return _unique(*(np.concatenate(x) for x in zip(*parts, strict=True)), width)
 
 
 def _unique(pa: np.ndarray, pb: np.ndarray, conf: np.ndarray, width: int) -> Matches:
