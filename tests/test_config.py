@@ -61,3 +61,18 @@ def test_read_yaml_reports_file_on_parse_error(tmp_path):
         read_yaml(bad)
     with pytest.raises(ConfigError, match="cannot read file"):
         read_yaml(tmp_path / "missing.yaml")
+
+
+def test_every_baseline_file_builds_its_agent():
+    """Each compared system's YAML names a registered agent with parameters it accepts."""
+    from pixelloop_bench.agents.registry import load_agent_spec, make_agent
+    from pixelloop_bench.paths import repo_root
+
+    files = sorted((repo_root() / "baselines").rglob("*.yaml"))
+    assert len(files) >= 5
+    for path in files:
+        spec = load_agent_spec(path)
+        agent = make_agent(spec)
+        assert hasattr(agent, "reset") and hasattr(agent, "act"), path
+    objects = make_agent(load_agent_spec(repo_root() / "baselines" / "objectreact.yaml"))
+    assert type(objects).__name__ == "ObjectGraphAgent" and objects.min_shared == 3

@@ -121,6 +121,40 @@ def test_image_graph_takes_the_loop_shortcut(smoke, cache_dir):
     assert greedy["steps"] > 1.5 * with_loops["steps"]
 
 
+def test_object_graph_takes_the_loop_shortcut(smoke, cache_dir):
+    """The ObjectReact-style object graph on the shortcut episode of the PixelLoop test: the
+    oracle's loops join the objects of the loop frames, the map's costs at the start drop,
+    and the robot arrives in fewer steps (109 against 320 when written)."""
+    from pixelloop_bench.agents.navmap import NavMap
+    from pixelloop_bench.agents.object_graph_agent import ObjectGraphAgent
+    from pixelloop_bench.mapping.maprun import load_map_run
+    from pixelloop_bench.scenes.scene import load_scene
+    from pixelloop_bench.topo.object_graph import ObjectPlan
+
+    episode = _shortcut_episode(smoke, cache_dir)
+    run = load_map_run(load_scene(episode.scene, cache_dir), smoke.sensor, cache_dir=cache_dir)
+    start_cost, joined = {}, {}
+    for loops in ("gt-covisibility", "none"):
+        navmap = NavMap(run, loops, "classical", "noisy", cache_dir)
+        agent = ObjectGraphAgent()
+        agent.navmap = navmap
+        graph = agent.object_graph()
+        goal = navmap.goal(episode, smoke.sensor)
+        plan = ObjectPlan(graph, goal, navmap.graph.depth[goal.frame])
+        start_cost[loops] = float(plan.costmap(episode.start_frame).min())
+        joined[loops] = graph.same_object_edges
+    assert joined["gt-covisibility"] > joined["none"] > 0
+    assert start_cost["gt-covisibility"] < 0.5 * start_cost["none"]
+    params = {**load_agent_spec(ROOT / "baselines" / "objectreact.yaml").params, "reverse": False}
+    with_loops = _run(
+        smoke, cache_dir, episode, "gt-covisibility", "objectreact.yaml", params=params
+    )
+    without = _run(smoke, cache_dir, episode, "none", "objectreact.yaml", params=params)
+    assert with_loops["error"] is None and without["error"] is None
+    assert with_loops["success"]
+    assert with_loops["steps"] < 0.75 * without["steps"]
+
+
 @pytest.mark.parametrize("baseline", ["pixelloop.yaml", "image-graph.yaml"])
 def test_gt_perception_gets_the_live_pose_and_rendered_depth(smoke, cache_dir, baseline):
     """The upper-bound backend (gt matcher, gt depth) matches the live image with its true

@@ -73,14 +73,17 @@ class NavMap:
 
         return get_depth_model(self.depth_name)
 
-    def goal_plan(self, episode: Episode, sensor: SensorSettings):
-        """Node distances and map-frame costmaps towards the episode's goal pixel."""
+    def goal(self, episode: Episode, sensor: SensorSettings):
+        """The episode's goal pixel in the map run's image size."""
         from pixelloop_bench.topo.plan import Goal
 
-        goal = Goal.scaled(
+        return Goal.scaled(
             episode.goal_frame, tuple(episode.goal_pixel), sensor.intrinsics, self.run.intrinsics
         )
-        return self.planner.plan(goal)
+
+    def goal_plan(self, episode: Episode, sensor: SensorSettings):
+        """Node distances and map-frame costmaps towards the episode's goal pixel."""
+        return self.planner.plan(self.goal(episode, sensor))
 
     def view(self, i: int) -> View:
         """Map frame i as the robot recorded it: RGB and sensor depth (the map's own); with a

@@ -98,7 +98,7 @@ class PixelLoopAgent:
         self._sparse_matcher, self._dense_matcher = live_matchers(navmap, self.live_matcher)
         self.matcher = self._sparse_matcher
         check_ground_truth_inputs(navmap, context)
-        self.plan = navmap.goal_plan(episode, context.sensor)
+        self.plan = self.goal_plan(episode)
         self.localizer = make_localizer(navmap, self.matcher, self.localizer_config, context)
         self.driver.reset(context.sensor.camera_height)
         if self.backtrack is not None:
@@ -134,6 +134,15 @@ class PixelLoopAgent:
             "goal_drops": 0,
         }
 
+    def goal_plan(self, episode: Episode):
+        """Map-frame costmaps towards the episode's goal (`costmap(frame)`, `goal`)."""
+        return self.navmap.goal_plan(episode, self.ctx.sensor)
+
+    def live_costmap(self, depth: np.ndarray, pixels: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """The live costmap from the reference's costs at the matched live pixels: those
+        pixels carry them, the rest is filled by the cone rule from the sensor depth."""
+        return query_costmap(depth, self.ctx.intrinsics, pixels, values)
+
     def choose_reference(
         self, candidates: list[Candidate]
     ) -> tuple[Candidate, np.ndarray, float] | None:
@@ -151,7 +160,6 @@ class PixelLoopAgent:
 
     def perceive(self, rgb: np.ndarray, depth: np.ndarray) -> np.ndarray:
         """The live costmap (inf where unknown)."""
-        intr = self.ctx.intrinsics
         t0 = time.perf_counter()
         view = live_view(rgb, depth, self.navmap, self.ctx)
         self._view = view
@@ -187,7 +195,7 @@ class PixelLoopAgent:
         self.timings["match"] += t3 - t2
         self.localizer.reference = ref.frame
         self.counts["localized"] += 1
-        costmap = query_costmap(depth, intr, ref.matches.pixels_a, vals)
+        costmap = self.live_costmap(depth, ref.matches.pixels_a, vals)
         self._matched = (ref.matches.pixels_a, vals)
         self.timings["costmap"] += time.perf_counter() - t3
         self.debug.update(

@@ -16,6 +16,7 @@ AGENTS: dict[str, str] = {
     "costmap-oracle": "pixelloop_bench.agents.costmap_oracle:CostmapOracleAgent",
     "pixelloop": "pixelloop_bench.agents.pixelloop:PixelLoopAgent",
     "image-graph": "pixelloop_bench.agents.image_graph_agent:ImageGraphAgent",
+    "object-graph": "pixelloop_bench.agents.object_graph_agent:ObjectGraphAgent",
 }
 
 

@@ -318,8 +318,10 @@ def write_nav_tables(records: list[dict], out_dir: str | Path, title: str) -> pd
         "HM3D scenes, 73 episodes: PixelLoop with MASt3R matches and estimated depth, GNM "
         "and GNM-Adapted with a learnt HM3D controller, ObjectReact in its published "
         "configuration. Our image-graph agent is GNM-Adapted's planning with classical "
-        "perception and control, not its network. Quoted for comparison only, never mixed "
-        "with the rows above.",
+        "perception and control, not its network; our object-graph agent is ObjectReact's "
+        "object-level map with classical regions in place of SAM's masks and PixelLoop's "
+        "analytic controller in place of its learnt one. Quoted for comparison only, never "
+        "mixed with the rows above.",
         "",
         _markdown(paper),
     ]
