@@ -153,3 +153,38 @@ def test_scenes_scored_in_workers_give_the_same_rows(cache_dir):
     assert list(pd.unique(serial["scene"])) == scenes
     pd.testing.assert_frame_equal(serial, pooled)
     assert [line.split(" ")[0] for line in lines] == scenes  # the workers' log, in order
+
+
+def test_the_object_map_gets_its_own_rows(tiny_scene, cache_dir, tmp_path):
+    """With `object_map`, each loop source also scores the object-level map built from its
+    pixel map: one painted cost per region, so it agrees less with the geodesic reference
+    than the pixel map does, and it is not its own GT-correspondence reference."""
+    from pixelloop_bench.eval.costmap_mae import costmap_mae, summarise
+    from pixelloop_bench.eval.maps import run_loops
+    from pixelloop_bench.mapping.maprun import load_map_run
+    from pixelloop_bench.sim.camera import SensorSettings
+
+    sensor = SensorSettings(160, 120)
+    run = load_map_run(tiny_scene, sensor, cache_dir=cache_dir)
+    loops = run_loops("gt-covisibility", run, "gt", cache_dir).as_tuples()
+    sets = {"GT-Covisibility": {"tiny_ring": loops}}
+    args = (["tiny_ring"], sensor, "gt", "gt", sets, "smoke")
+    frames = costmap_mae(*args, cache_dir=cache_dir, log=lambda *_: None, object_map={})
+    summary = summarise(frames)
+    assert list(summary["loops"].cat.categories) == [
+        "GT-Covisibility",
+        "GT-Covisibility, object map",
+    ]
+    mae = summary.set_index(["loops", "reference", "k"])["mae_mean"]
+    counts = summary.set_index(["loops", "reference", "k"])["frames"]
+    for ref in ("geodesic", "gt-correspondence"):
+        for k in (5, 15, 30, 50):
+            assert (
+                counts["GT-Covisibility, object map", ref, k] == counts["GT-Covisibility", ref, k]
+            )
+    for k in (5, 15, 30, 50):  # 0.26 against 0.08 at 5 %, 0.44 against 0.30 at 50 % (written)
+        assert (
+            mae["GT-Covisibility, object map", "geodesic", k]
+            > mae["GT-Covisibility", "geodesic", k]
+        )
+        assert mae["GT-Covisibility, object map", "gt-correspondence", k] > 0.1

@@ -160,3 +160,16 @@ def test_live_regions_are_painted_with_the_median_of_their_matches():
     assert out[0, 3] == out[1, 2] == 4.0
     assert np.isinf(out[2]).all() and np.isinf(out[1, 3])  # inf match only; no region
     assert np.isinf(paint_regions(labels, pixels[:0], values[:0])).all()
+
+
+def test_eval_scores_the_object_map_of_an_object_graph_agent():
+    from pixelloop_bench.agents.registry import load_agent_spec
+    from pixelloop_bench.eval.pipeline import object_map_settings
+    from pixelloop_bench.paths import repo_root
+
+    base = repo_root() / "baselines"
+    pixel = load_agent_spec(base / "pixelloop.yaml")
+    objects = load_agent_spec(base / "objectreact.yaml")
+    assert object_map_settings([pixel]) is None
+    settings = object_map_settings([pixel, objects])
+    assert settings == {"segmenter": objects.params["segmenter"], "min_shared": 3}

@@ -74,6 +74,7 @@ def cmd_costmap_mae(args: argparse.Namespace) -> int:
         out_root=args.results,
         cache_dir=args.cache_dir,
         workers=args.workers,
+        object_map={} if args.object_map else None,
     )
     out = Path(args.results) / args.run_id / "costmap_mae.md"
     print(out.read_text())
@@ -122,4 +123,9 @@ def register(sub) -> None:
         help="loop sources (comma or space separated; file:PATH for a pairs file)",
     )
     p.add_argument("--workers", type=int, default=2, help="scenes scored in parallel")
+    p.add_argument(
+        "--object-map",
+        action="store_true",
+        help="also score the object-level map of each loop source (object-graph agent defaults)",
+    )
     p.set_defaults(func=cmd_costmap_mae)

@@ -101,17 +101,22 @@ def costmap_mae(
     pictures: str | Path | None = None,
     map_sizes: list[dict] | None = None,
     workers: int = 1,
+    object_map: Mapping | None = None,
 ) -> pd.DataFrame:
     """Per-frame scores: one row per (loop source, reference, scene, goal, frame, k). With
     `pictures`, the costmaps of each scene's first goal are drawn there (`costmap_picture`);
-    `map_sizes` receives the sizes of every predicted map (`TopoGraph.sizes`). Scenes are
-    independent: with `workers` > 1 they are scored in a process pool (same rows, in scene
-    order)."""
+    `map_sizes` receives the sizes of every predicted map (`TopoGraph.sizes`). With
+    `object_map` ({"segmenter": {...}, "min_shared": n}, the object-graph agent's settings),
+    each loop source also gets a row for the object-level map built from its pixel map
+    (`topo/object_graph.py`). Scenes are independent: with `workers` > 1 they are scored in a
+    process pool (same rows, in scene order)."""
     args = [
         (name, sensor, matcher_name, depth_name, loop_sources, protocol_name, reference_loops)
         for name in scenes
     ]
     extra = {"ks": tuple(ks), "cache_dir": cache_dir, "pictures": pictures}
+    if object_map is not None:
+        extra["object_map"] = dict(object_map)
     rows: list[dict] = []
 
     def collect(result: tuple[list[dict], list[dict], list[str]]) -> None:
@@ -149,6 +154,7 @@ def scene_scores(
     ks: Sequence[float] = KS,
     cache_dir=None,
     pictures: str | Path | None = None,
+    object_map: Mapping | None = None,
 ) -> tuple[list[dict], list[dict], list[str]]:
     """One scene's rows of `costmap_mae`, the sizes of its predicted maps and its log lines."""
     from pixelloop_bench.perception.registry import get_depth_model, get_matcher
@@ -184,6 +190,7 @@ def scene_scores(
         pred_graph = ensure_graph(run, matcher, depth, loops, cache_dir=cache_dir)
         pred_planner = _planner(pred_graph, cache_dir)
         sizes.append({"scene": name, "loops": label, **pred_graph.sizes()})
+        objects = None if object_map is None else _object_graph(run, pred_graph, object_map)
         for g in goals:
             pred = pred_planner.plan(g["goal"]).all_costmaps()
             refs = {"geodesic": geo[g["goal"]], "gt-correspondence": None}
@@ -194,14 +201,18 @@ def scene_scores(
             if g is goals[0]:
                 shown.setdefault("gt-correspondence", refs["gt-correspondence"])
                 shown[label] = pred
-            for ref_name, ref in refs.items():
-                for f in range(len(pred)):
-                    scores = frame_scores(pred[f], ref[f], ks)
-                    if scores is None:
-                        rows.append(_row(label, ref_name, name, g, f, None, None, None))
-                        continue
-                    for k, (mae, iou) in scores.items():
-                        rows.append(_row(label, ref_name, name, g, f, k, mae, iou))
+            preds = {label: pred}
+            if objects is not None:
+                preds[f"{label}, object map"] = _object_costmaps(objects, pred_graph, g["goal"])
+            for row_label, costmaps in preds.items():
+                for ref_name, ref in refs.items():
+                    for f in range(len(costmaps)):
+                        scores = frame_scores(costmaps[f], ref[f], ks)
+                        if scores is None:
+                            rows.append(_row(row_label, ref_name, name, g, f, None, None, None))
+                            continue
+                        for k, (mae, iou) in scores.items():
+                            rows.append(_row(row_label, ref_name, name, g, f, k, mae, iou))
         messages.append(
             f"{name} [{label}]: {len(loops)} loops, {len(goals)} goals "
             f"({time.perf_counter() - t0:.0f} s)"
@@ -221,6 +232,23 @@ def costmap_picture(run, goal, costmaps: Mapping[str, np.ndarray], path: str | P
     from pixelloop_bench.topo.pictures import goal_picture
 
     write_image(path, goal_picture(run, goal, costmaps))
+
+
+def _object_graph(run, graph, settings: Mapping):
+    """The object-level map of a pixel map, as the object-graph agent builds it."""
+    from pixelloop_bench.perception.segmentation import RegionSegmenter
+    from pixelloop_bench.topo.object_graph import build_object_graph
+
+    segmenter = RegionSegmenter(**settings.get("segmenter", {}))
+    return build_object_graph(graph, run.rgb, segmenter, int(settings.get("min_shared", 3)))
+
+
+def _object_costmaps(objects, graph, goal) -> np.ndarray:
+    """(F, H, W) painted costmaps of the object map towards a goal."""
+    from pixelloop_bench.topo.object_graph import ObjectPlan
+
+    plan = ObjectPlan(objects, goal, graph.depth[goal.frame])
+    return np.stack([plan.costmap(f) for f in range(objects.num_frames)])
 
 
 def _planner(graph, cache_dir):
@@ -300,9 +328,10 @@ def write_costmap_mae(
     cache_dir=None,
     log=print,
     workers: int = 1,
+    object_map: Mapping | None = None,
 ) -> pd.DataFrame:
     """Compute the table and write results/<run-id>/costmap_mae.csv and .md; returns the
-    summary (`workers`: see `costmap_mae`)."""
+    summary (`workers`, `object_map`: see `costmap_mae`)."""
     scenes = list(scenes)
     t0 = time.perf_counter()
     out = Path(out_root) / run_id
@@ -320,6 +349,7 @@ def write_costmap_mae(
         pictures=out / "costmaps",
         map_sizes=sizes,
         workers=workers,
+        object_map=object_map,
     )
     summary = summarise(frames)
     atomic_write_text(out / "costmap_mae.csv", summary.to_csv(index=False, float_format="%.5f"))

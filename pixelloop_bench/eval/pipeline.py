@@ -235,7 +235,21 @@ def write_mae(run_id: str, scenes: list[str], protocol: Protocol, spec: AgentSpe
         cache_dir=opts.cache_dir,
         log=opts.log,
         workers=opts.workers,
+        object_map=object_map_settings(agent_specs(opts)),
     )
+
+
+def object_map_settings(specs: list[AgentSpec]) -> dict | None:
+    """The object map of the run's first object-graph agent (its segmenter and min_shared),
+    for the costmap-MAE table; None when no agent of the run uses one."""
+    from pixelloop_bench.agents.object_graph_agent import ObjectGraphAgent
+    from pixelloop_bench.agents.registry import agent_class
+
+    for spec in specs:
+        if issubclass(agent_class(spec.agent), ObjectGraphAgent):
+            keys = ("segmenter", "min_shared")
+            return {k: spec.params[k] for k in keys if k in spec.params}
+    return None
 
 
 def draw_pictures(records: list[dict], protocol: Protocol, out: Path, count: int, cache_dir):
