@@ -85,6 +85,15 @@ def test_same_object_pairs_are_mutual_best_partners_with_enough_shared_points():
     assert pairs.tolist() == [[0, 2], [0, 4], [1, 3]]
 
 
+def test_a_node_seen_in_three_frames_counts_from_its_earliest_region():
+    """Regions 0, 1, 2 in frames 0, 1, 2; three pixel-map nodes seen in all three: pairs
+    (0, 1) and (0, 2) share 3 nodes, (1, 2) is not counted (the star of `same_object_pairs`)."""
+    obs_region = np.array([0, 1, 2] * 3)
+    obs_node = np.repeat([0, 1, 2], 3)
+    pairs = same_object_pairs(obs_region, obs_node, np.array([0, 1, 2]), 3)
+    assert pairs.tolist() == [[0, 1], [0, 2]]
+
+
 class _GivenLabels:
     """A segmenter returning fixed labels per frame (looked up by the frame's depth)."""
 

@@ -5,7 +5,8 @@ regions are joined along the Delaunay triangulation of their pixel centroids, we
 3D distance between their camera-frame centroids (from the frame's sensor depth; no global
 frame). Across frames, two regions are the same object when they are each other's best
 partner by the number of pixel-map nodes they share (the pixel-level map's matches of window
-and loop pairs, `topo/graph.py`) and share at least `min_shared`: a zero-cost edge. Loop
+and loop pairs, `topo/graph.py`; each node counted from its earliest frame's region, see
+`same_object_pairs`) and share at least `min_shared`: a zero-cost edge. Loop
 closures are therefore object-level here: a loop pair's matches join its frames' objects.
 
 A goal's plan is the shortest-path length from every region to the region holding the goal
@@ -80,7 +81,10 @@ def same_object_pairs(
     obs_region: np.ndarray, obs_node: np.ndarray, region_frame: np.ndarray, min_shared: int
 ) -> np.ndarray:
     """(E, 2) region pairs of different frames that are each other's best partner by the
-    number of pixel-map nodes they share, with at least `min_shared` shared."""
+    number of pixel-map nodes they share, with at least `min_shared` shared. A node is
+    counted for the region of its first observation (its earliest frame) paired with the
+    region of each of its other observations: a star per node, not every pair, so two later
+    regions of one node are joined only through the first."""
     order = np.argsort(obs_node, kind="stable")
     node, region = obs_node[order], obs_region[order]
     first = np.r_[0, np.flatnonzero(np.diff(node)) + 1]
