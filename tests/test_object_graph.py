@@ -141,7 +141,7 @@ def test_path_lengths_are_shortest_paths_of_the_region_graph():
             ref.add_edge(base + a, base + b, weight=float(np.linalg.norm(c[a] - c[b])))
     ref.add_edge(2, 3, weight=0.0)  # the same object in both frames
     goal = Goal(frame=1, pixel=(7, 2))  # band 2 of frame 1: node 5
-    plan = ObjectPlan(graph, goal, topo.depth[1])
+    plan = ObjectPlan(graph, goal)
     want = nx.single_source_dijkstra_path_length(ref, 5)
     assert plan.node_dist == pytest.approx([want[i] for i in range(6)], abs=1e-6)
     costmap = plan.costmap(0)
@@ -155,7 +155,7 @@ def test_path_lengths_are_shortest_paths_of_the_region_graph():
 def test_without_shared_points_the_frames_are_apart():
     topo, rgb, segmenter = _two_frame_map()
     graph = build_object_graph(topo, lambda f: rgb[f], segmenter, min_shared=5)
-    plan = ObjectPlan(graph, Goal(frame=1, pixel=(0, 0)), topo.depth[1])
+    plan = ObjectPlan(graph, Goal(frame=1, pixel=(0, 0)))
     assert graph.same_object_edges == 0
     assert np.isinf(plan.costmap(0)).all() and np.isfinite(plan.costmap(1)).all()
 

@@ -140,7 +140,7 @@ def test_object_graph_takes_the_loop_shortcut(smoke, cache_dir):
         agent.navmap = navmap
         graph = agent.object_graph()
         goal = navmap.goal(episode, smoke.sensor)
-        plan = ObjectPlan(graph, goal, navmap.graph.depth[goal.frame])
+        plan = ObjectPlan(graph, goal)
         start_cost[loops] = float(plan.costmap(episode.start_frame).min())
         joined[loops] = graph.same_object_edges
     assert joined["gt-covisibility"] > joined["none"] > 0

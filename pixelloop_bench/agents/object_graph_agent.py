@@ -21,7 +21,20 @@ import numpy as np
 from pixelloop_bench.agents.pixelloop import PixelLoopAgent
 from pixelloop_bench.perception.segmentation import RegionSegmenter
 from pixelloop_bench.protocol.schema import Episode
-from pixelloop_bench.topo.object_graph import ObjectPlan, build_object_graph, paint_regions
+from pixelloop_bench.topo.object_graph import (
+    ObjectGraph,
+    ObjectPlan,
+    build_object_graph,
+    paint_regions,
+)
+
+
+def build_object_map(
+    graph, rgb_of, segmenter: dict | None = None, min_shared: int = 3
+) -> ObjectGraph:
+    """The object map of a pixel map as the agent builds it from its YAML settings
+    (`segmenter`, `min_shared`); the costmap-MAE table scores this same map."""
+    return build_object_graph(graph, rgb_of, RegionSegmenter(**(segmenter or {})), min_shared)
 
 
 class ObjectGraphAgent(PixelLoopAgent):
@@ -29,7 +42,8 @@ class ObjectGraphAgent(PixelLoopAgent):
 
     def __init__(self, segmenter: dict | None = None, min_shared: int = 3, **pixelloop) -> None:
         super().__init__(**pixelloop)
-        self.segmenter = RegionSegmenter(**(segmenter or {}))
+        self.segmenter_settings = dict(segmenter or {})
+        self.segmenter = RegionSegmenter(**self.segmenter_settings)
         if min_shared < 1:
             raise ValueError(f"min_shared must be >= 1, got {min_shared}")
         self.min_shared = int(min_shared)
@@ -39,15 +53,14 @@ class ObjectGraphAgent(PixelLoopAgent):
         key = ("object_graph", self.segmenter, self.min_shared)
         shared = self.navmap.shared
         if key not in shared:
-            run = self.navmap.run
-            shared[key] = build_object_graph(
-                self.navmap.graph, run.rgb, self.segmenter, self.min_shared
+            shared[key] = build_object_map(
+                self.navmap.graph, self.navmap.run.rgb, self.segmenter_settings, self.min_shared
             )
         return shared[key]
 
     def goal_plan(self, episode: Episode) -> ObjectPlan:
         goal = self.navmap.goal(episode, self.ctx.sensor)
-        return ObjectPlan(self.object_graph(), goal, self.navmap.graph.depth[goal.frame])
+        return ObjectPlan(self.object_graph(), goal)
 
     def live_costmap(self, depth: np.ndarray, pixels: np.ndarray, values: np.ndarray) -> np.ndarray:
         """Each live region painted with the median of its matched pixels' costs."""

@@ -236,18 +236,16 @@ def costmap_picture(run, goal, costmaps: Mapping[str, np.ndarray], path: str | P
 
 def _object_graph(run, graph, settings: Mapping):
     """The object-level map of a pixel map, as the object-graph agent builds it."""
-    from pixelloop_bench.perception.segmentation import RegionSegmenter
-    from pixelloop_bench.topo.object_graph import build_object_graph
+    from pixelloop_bench.agents.object_graph_agent import build_object_map
 
-    segmenter = RegionSegmenter(**settings.get("segmenter", {}))
-    return build_object_graph(graph, run.rgb, segmenter, int(settings.get("min_shared", 3)))
+    return build_object_map(graph, run.rgb, **settings)
 
 
 def _object_costmaps(objects, graph, goal) -> np.ndarray:
     """(F, H, W) painted costmaps of the object map towards a goal."""
     from pixelloop_bench.topo.object_graph import ObjectPlan
 
-    plan = ObjectPlan(objects, goal, graph.depth[goal.frame])
+    plan = ObjectPlan(objects, goal)
     return np.stack([plan.costmap(f) for f in range(objects.num_frames)])
 
 

@@ -153,9 +153,10 @@ class ObjectPlan:
     """Path lengths from every region to the goal's region, and map-frame costmaps painted
     with them (the goal plan of the object-graph agent)."""
 
-    def __init__(self, graph: ObjectGraph, goal: Goal, depth: np.ndarray) -> None:
+    def __init__(self, graph: ObjectGraph, goal: Goal) -> None:
         self.graph, self.goal = graph, goal
-        in_region = np.where(graph.labels[goal.frame] >= 0, depth, np.nan)
+        # the goal snaps to the nearest pixel in a region (regions lie where there is depth)
+        in_region = np.where(graph.labels[goal.frame] >= 0, 1.0, np.nan)
         pixel = nearest_depth_pixel(in_region, goal.pixel)
         self.snapped = pixel is not None and tuple(pixel) != tuple(goal.pixel)
         node = None if pixel is None else graph.node_of(goal.frame, pixel)
