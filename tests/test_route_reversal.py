@@ -39,6 +39,43 @@ def test_planar_fit_and_ransac_recover_a_floor_motion():
     assert planar_ransac(a[:5], b[:5]) is None  # too few to trust
 
 
+def loop_ransac(a, b, tolerance=0.08, iterations=300, min_inliers=6):
+    """planar_ransac as one fit per draw: the readable reference of the vectorized search."""
+    rng = np.random.default_rng(0)
+    tol = tolerance * np.maximum(1.0, b[:, 2] / 2.0)
+    best, best_n = None, 0
+    for _ in range(iterations):
+        pair = rng.choice(len(a), 2, replace=False)
+        t = planar_fit(a[pair], b[pair])
+        inliers = np.linalg.norm((a @ t[:3, :3].T + t[:3, 3] - b)[:, [0, 2]], axis=1) < tol
+        if inliers.sum() > best_n:
+            best, best_n = inliers, int(inliers.sum())
+    if best_n < min_inliers:
+        return None
+    for _ in range(3):
+        t = planar_fit(a[best], b[best])
+        inliers = np.linalg.norm((a @ t[:3, :3].T + t[:3, 3] - b)[:, [0, 2]], axis=1) < tol
+        if inliers.sum() < min_inliers:
+            break
+        best = inliers
+    return planar_fit(a[best], b[best])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_planar_ransac_finds_the_fit_of_a_draw_by_draw_search(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(8, 200))
+    a = np.column_stack([rng.uniform(-2, 2, n), rng.uniform(-1, 1, n), rng.uniform(0.5, 6, n)])
+    truth = planar_transform(rng.uniform(-0.5, 0.5), rng.uniform(-0.3, 0.3), rng.uniform(-1, 1))
+    b = a @ truth[:3, :3].T + truth[:3, 3] + rng.normal(0, 0.03, (n, 3))
+    wrong = rng.random(n) < rng.uniform(0.2, 0.9)
+    b[wrong] = rng.uniform(-3, 3, (int(wrong.sum()), 3))
+    expected, fit = loop_ransac(a, b), planar_ransac(a, b)
+    assert (expected is None) == (fit is None)
+    if fit is not None:
+        assert fit == pytest.approx(expected, abs=1e-12)
+
+
 def test_frames_back_go_down_to_the_cheapest_frame_if_it_saves_enough():
     reversal = RouteReversal(max_frames=10, margin=0.5)
     costs = np.array([9.0, 8.0, 3.0, 4.0, 5.0, 6.0, 7.0, 7.5, 8.0, 9.0, 9.5, 10.0])

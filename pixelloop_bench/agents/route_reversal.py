@@ -55,21 +55,41 @@ def planar_ransac(
         return None
     rng = np.random.default_rng(0)
     tol = tolerance * np.maximum(1.0, b[:, 2] / 2.0)
-    best, best_n = None, 0
-    for _ in range(iterations):
-        t = planar_fit(*(p[rng.choice(len(a), 2, replace=False)] for p in (a, b)))
-        inliers = np.linalg.norm((a @ t[:3, :3].T + t[:3, 3] - b)[:, [0, 2]], axis=1) < tol
-        if inliers.sum() > best_n:
-            best, best_n = inliers, int(inliers.sum())
-    if best_n < min_inliers:
+    draws = np.array([rng.choice(len(a), 2, replace=False) for _ in range(iterations)], np.intp)
+    draws = draws.reshape(-1, 2)
+    counts = (_pair_fit_errors(a[:, [0, 2]], b[:, [0, 2]], draws) < tol).sum(axis=1)
+    if iterations < 1 or counts.max() < min_inliers:
         return None
+    first_best = draws[np.argmax(counts)]
+    t = planar_fit(a[first_best], b[first_best])
+    best = _floor_error(a, b, t) < tol
     for _ in range(3):  # refit on the inliers of the fit (least squares, not the draw)
         t = planar_fit(a[best], b[best])
-        inliers = np.linalg.norm((a @ t[:3, :3].T + t[:3, 3] - b)[:, [0, 2]], axis=1) < tol
+        inliers = _floor_error(a, b, t) < tol
         if inliers.sum() < min_inliers:
             break
         best = inliers
     return planar_fit(a[best], b[best])
+
+
+def _floor_error(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Floor-plane distance between each point of `a` moved by `t` and its match in `b`."""
+    return np.linalg.norm((a @ t[:3, :3].T + t[:3, 3] - b)[:, [0, 2]], axis=1)
+
+
+def _pair_fit_errors(pa: np.ndarray, pb: np.ndarray, draws: np.ndarray) -> np.ndarray:
+    """(M, N) floor-plane errors of every point under each of the M two-point planar fits
+    (`planar_fit` on the point pairs `draws`, all at once); pa, pb: (N, 2) floor coordinates."""
+    qa, qb = pa[draws], pb[draws]  # (M, 2, 2)
+    ca, cb = qa.mean(axis=1), qb.mean(axis=1)
+    h = np.einsum("mki,mkj->mij", qa - ca[:, None], qb - cb[:, None])
+    theta = np.arctan2(h[:, 0, 1] - h[:, 1, 0], h[:, 0, 0] + h[:, 1, 1])
+    c, s = np.cos(theta), np.sin(theta)
+    tx = cb[:, 0] - (c * ca[:, 0] - s * ca[:, 1])
+    tz = cb[:, 1] - (s * ca[:, 0] + c * ca[:, 1])
+    ex = c[:, None] * pa[:, 0] - s[:, None] * pa[:, 1] + tx[:, None] - pb[:, 0]
+    ez = s[:, None] * pa[:, 0] + c[:, None] * pa[:, 1] + tz[:, None] - pb[:, 1]
+    return np.hypot(ex, ez)
 
 
 class MapOdometry:
