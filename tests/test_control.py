@@ -75,6 +75,20 @@ def test_care_pushes_away_and_keeps_rotation_within_45_degrees():
     assert np.linalg.norm(many - [1.0, 0.0]) <= np.linalg.norm(one - [1.0, 0.0]) + 1e-9
 
 
+def test_care_ignores_obstacles_beyond_its_radius_of_every_waypoint():
+    care = CARE()
+    rng = np.random.default_rng(3)
+    wps = np.column_stack([np.linspace(0.3, 1.5, 6), rng.uniform(-0.3, 0.3, 6)])
+    near = wps[rng.integers(0, 6, 40)] + rng.uniform(-0.45, 0.45, (40, 2))
+    far = rng.uniform(-6, 6, (4000, 2))
+    dist = np.linalg.norm(far[:, None] - wps[None], axis=2).min(axis=1)
+    far = far[dist > care.radius + 1e-3]
+    pushed = care.adjust(wps, near)
+    assert np.abs(pushed - wps).max() > 0.01  # the near points push
+    assert care.adjust(wps, np.concatenate([far, near, far])) == pytest.approx(pushed, abs=1e-12)
+    assert care.adjust(wps, far) == pytest.approx(wps, abs=1e-12)
+
+
 def test_stuck_rule_counts_only_attempted_moves():
     rec = StuckRecovery()
     for _ in range(30):

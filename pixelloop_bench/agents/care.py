@@ -25,6 +25,9 @@ class CARE:
         """Waypoints (K, 2) in the robot frame, pushed away from nearby obstacles."""
         if len(obstacles) == 0 or len(waypoints) == 0:
             return waypoints
+        lo, hi = waypoints.min(axis=0) - self.radius, waypoints.max(axis=0) + self.radius
+        obstacles = obstacles[((obstacles > lo) & (obstacles < hi)).all(axis=1)]  # the rest
+        # are farther than `radius` from every waypoint and push none
         diff = waypoints[:, None, :] - obstacles[None, :, :]
         dist = np.linalg.norm(diff, axis=2)
         near = (dist < self.radius) & (dist > 1e-6)
