@@ -177,14 +177,21 @@ def test_agent_bench_separates_the_agent_from_the_simulator():
 
     recs = [
         {"steps": 10, "success": True, "timings": {"render": 0.2, "features": 0.1}},
-        {"steps": 30, "success": False, "timings": {"render": 0.2, "localize": 0.3}},
+        {
+            "steps": 30,
+            "success": False,
+            "timings": {"render": 0.2, "localize": 0.3, "control": 0.05},
+            "agent_stats": {"perceived": 10},
+        },
     ]
     f = repeat_figures(recs)
     assert (f["steps"], f["successes"]) == (40, 1)
-    assert f["agent_steps_per_s"] == pytest.approx(40 / 0.4)
-    assert f["loop_steps_per_s"] == pytest.approx(40 / 0.8)
+    assert f["agent_steps_per_s"] == pytest.approx(40 / 0.45)
+    assert f["loop_steps_per_s"] == pytest.approx(40 / 0.85)
     assert f["render_ms"] == pytest.approx(10.0)
-    assert f["control_ms"] == 0.0
+    assert f["control_ms"] == pytest.approx(1e3 * 0.05 / 40)
+    assert f["perceptions_per_step"] == pytest.approx(10 / 40)
+    assert f["perception_ms"] == pytest.approx(1e3 * 0.4 / 10)  # control is not perception
 
 
 PARENT = """

@@ -20,19 +20,26 @@ from pixelloop_bench.eval.runner import EpisodeRunner, single_threaded
 from pixelloop_bench.protocol.schema import load_protocol
 
 SIM_STAGES = ("render", "sensor")
+PERCEPTION_STAGES = ("features", "localize", "match", "costmap")
 
 
 def repeat_figures(records: list[dict]) -> dict[str, float]:
     """Steps, successes and per-step milliseconds of each stage over one repeat's episodes;
     `agent_steps_per_s` counts the agent's stages only, `loop_steps_per_s` adds the
-    simulator (rendering and the depth sensor model)."""
+    simulator (rendering and the depth sensor model). An agent that perceives every k-th
+    step (`agent_stats["perceived"]`) also gets perceptions per step and the milliseconds of
+    one perception (its perception stages over the perceptions)."""
     steps = sum(r["steps"] for r in records)
+    perceived = sum(r.get("agent_stats", {}).get("perceived", 0) for r in records)
     seconds = {k: sum(r["timings"].get(k, 0.0) for r in records) for k in SIM_STAGES + STAGES}
     agent = sum(seconds[k] for k in STAGES)
     out = {"steps": float(steps), "successes": float(sum(r["success"] for r in records))}
     out.update({f"{k}_ms": 1e3 * v / max(1, steps) for k, v in seconds.items()})
     out["agent_steps_per_s"] = steps / agent if agent else float("nan")
     out["loop_steps_per_s"] = steps / (agent + sum(seconds[k] for k in SIM_STAGES))
+    out["perceptions_per_step"] = perceived / max(1, steps)
+    perception = sum(seconds[k] for k in PERCEPTION_STAGES)
+    out["perception_ms"] = 1e3 * perception / perceived if perceived else float("nan")
     return out
 
 
@@ -91,12 +98,16 @@ def run_agent_bench(
         "repeats of the same episodes after a warm-up run (caches filled), the agent files "
         "taking turns episode by episode. agent steps/s "
         "counts the agent's stages only, loop steps/s adds rendering and the depth sensor. "
-        "ratio: agent steps/s over the first row's, per repeat, median.",
+        "ratio: agent steps/s over the first row's, per repeat, median. perceptions/step: "
+        "the share of steps the agent perceives on (the others drive on its floor memory); "
+        "perception ms: features, localize, match and costmap of one perception; the stage "
+        "columns are per step.",
         "",
         "| agent file | steps | successes | agent steps/s | loop steps/s | ratio | "
+        "perceptions/step | perception ms | "
         + " | ".join(c.replace("_ms", " ms") for c in cols)
         + " |",
-        "|" + "---|" * (6 + len(cols)),
+        "|" + "---|" * (8 + len(cols)),
     ]
     for path, runs in figures.items():
         med = {k: float(np.median([r[k] for r in runs])) for k in runs[0]}
@@ -109,6 +120,7 @@ def run_agent_bench(
         lines.append(
             f"| {path} | {med['steps']:.0f} | {med['successes']:.0f}/{episodes} | "
             f"{med['agent_steps_per_s']:.1f} | {med['loop_steps_per_s']:.1f} | {ratio:.2f} | "
+            f"{med['perceptions_per_step']:.2f} | {med['perception_ms']:.1f} | "
             + " | ".join(f"{med[c]:.1f}" for c in cols)
             + " |"
         )
