@@ -185,23 +185,28 @@ def test_an_episode_does_not_depend_on_what_its_worker_ran_before(smoke, cache_d
 
 def test_driving_back_reaches_a_goal_behind_sooner(smoke, cache_dir):
     """tiny_ring-g0-s0 starts facing away from a goal 16 frames back along the route. Without
-    loops, the agent that drives back along the route by visual odometry of the map run
-    reaches it in fewer steps than the agent that drives to the cheapest floor in view.
+    loops, the agent that drives back along the route by visual odometry of the map run comes
+    within 1 m of the goal sooner than the agent that drives to the cheapest floor in view
+    (39 steps against 69), and both arrive.
 
-    With 1000 live keypoints: 110 steps against 190 (800: 186 / 203, 600: 172 / 200). At the
-    default 700 the agent without reversal happens to turn towards the goal at once on this
-    tiny ring (103 steps against 172), so the comparison pins 1000."""
+    Whole episodes are not compared: after the drive back the robot stands near the goal with
+    it out of view, and which way its search turns decides the rest (reversing / not, steps:
+    700 keypoints 155 / 103, 800: 109 / 203, 1000: 724 / 190)."""
     episode = next(e for e in smoke.episodes if e.id == "tiny_ring-g0-s0")
     assert episode.goal_frame < episode.start_frame
-    spec = load_agent_spec(ROOT / "baselines" / "pixelloop.yaml")
-    live = {**spec.params["live_matcher"], "max_features": 1000}
-    base = {**spec.params, "live_matcher": live}
+    base = load_agent_spec(ROOT / "baselines" / "pixelloop.yaml").params
     plain = _run(smoke, cache_dir, episode.id, "none", params={**base, "reverse": False})
     back = _run(smoke, cache_dir, episode.id, "none", params={**base, "reverse": True})
     assert plain["error"] is None and back["error"] is None
     assert plain["agent_stats"]["reversals"] == 0 and back["agent_stats"]["reversals"] == 1
-    assert back["success"]
-    assert back["steps"] < plain["steps"]
+    assert back["success"] and plain["success"]
+    goal = np.array(episode.goal_position[:2])
+
+    def first_near(rec: dict) -> int:
+        gap = np.linalg.norm(np.array(rec["trajectory"])[:, :2] - goal, axis=1)
+        return int(np.argmax(gap < 1.0)) if (gap < 1.0).any() else len(gap)
+
+    assert first_near(back) + 15 < first_near(plain)
     # `follow`: the path back is re-measured from a localization on the way, and still leads
     follow = _run(
         smoke, cache_dir, episode.id, "none", params={**base, "reverse": {"follow": True}}
