@@ -203,7 +203,7 @@ def scene_scores(
                 shown[label] = pred
             preds = {label: pred}
             if objects is not None:
-                preds[f"{label}, object map"] = _object_costmaps(objects, pred_graph, g["goal"])
+                preds[f"{label}, object map"] = _object_costmaps(objects, g["goal"])
             for row_label, costmaps in preds.items():
                 for ref_name, ref in refs.items():
                     for f in range(len(costmaps)):
@@ -241,7 +241,7 @@ def _object_graph(run, graph, settings: Mapping):
     return build_object_map(graph, run.rgb, **settings)
 
 
-def _object_costmaps(objects, graph, goal) -> np.ndarray:
+def _object_costmaps(objects, goal) -> np.ndarray:
     """(F, H, W) painted costmaps of the object map towards a goal."""
     from pixelloop_bench.topo.object_graph import ObjectPlan
 
