@@ -1,8 +1,10 @@
 # Variant: the default PixelLoop agent perceiving every third step instead of every second
 # (a speed setting; the steps between drive on the floor memory). Tuning protocol, detected
 # loops: 30 of 48 episodes against the default's 32 (6 lost, 4 gained), SPL-A 43.3 against
-# 45.7; with the planar-RANSAC fix 27 of 48, SPL-A 39.7. 1.7x the default's agent speed
-# (results/bench.md). Not the default: it costs success on the tuning protocol.
+# 45.7; with the planar-RANSAC fix 27 of 48, SPL-A 39.7. It perceives on a third of the steps
+# instead of half: the agent's time per step was 35.5 ms against 72.6 for the default (fixed, 30
+# of the episodes) in those tuning runs (separate runs, shared machine, not a bench). Not the
+# default: it costs success on the tuning protocol.
 name: PixelLoop-perceive-3
 agent: pixelloop
 loop_source: detected
