@@ -5,13 +5,19 @@ the per-scene caches (map-frame features, global descriptors, goal plans).
 Episodes are deterministic in one process (RANSAC is reseeded per episode), so every repeat is
 the same workload; figures are medians over repeats, and several agent files are timed
 interleaved episode by episode so that their ratio is measured side by side.
+
+The machines are shared, and their speed drifts from one day to the next: the section also
+times the live matcher's feature extraction on a fixed image before and after the repeats
+(`calibration_ms`), so that steps/s from different days can be compared through it.
 """
 
 from __future__ import annotations
 
 import os
 import platform
+import time
 
+import cv2
 import numpy as np
 
 from pixelloop_bench.agents.pixelloop import STAGES
@@ -21,6 +27,38 @@ from pixelloop_bench.protocol.schema import load_protocol
 
 SIM_STAGES = ("render", "sensor")
 PERCEPTION_STAGES = ("features", "localize", "match", "costmap")
+
+
+def calibration_image(width: int = 160, height: int = 120) -> np.ndarray:
+    """A fixed RGB image with texture at several scales (seeded noise, blurred), so that the
+    detector does the work of a textured indoor view."""
+    rng = np.random.default_rng(0)
+    grey = np.zeros((height, width), np.float32)
+    for sigma in (1.0, 3.0, 8.0):
+        noise = rng.standard_normal((height, width)).astype(np.float32)
+        grey += cv2.GaussianBlur(noise, (0, 0), sigma) * sigma
+    grey = (grey - grey.min()) / (grey.max() - grey.min())
+    return np.repeat((255 * grey).astype(np.uint8)[..., None], 3, axis=2)
+
+
+def calibration_ms(repeats: int = 20) -> float:
+    """Median milliseconds of the PixelLoop agent's live feature extraction (classical SIFT,
+    700 keypoints, its upscaling) on `calibration_image`, one thread."""
+    from pixelloop_bench.perception.classical import ClassicalMatcher
+    from pixelloop_bench.perception.types import View
+    from pixelloop_bench.sim.camera import Intrinsics
+
+    image = calibration_image()
+    intr = Intrinsics.from_hfov(image.shape[1], image.shape[0], 90.0)
+    view = View(image, np.ones(image.shape[:2], np.float32), intr, "calibration")
+    matcher = ClassicalMatcher(max_features=700)
+    matcher.features(view)
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        matcher.features(view)
+        times.append(time.perf_counter() - t)
+    return 1e3 * float(np.median(times))
 
 
 def repeat_figures(records: list[dict]) -> dict[str, float]:
@@ -86,7 +124,10 @@ def run_agent_bench(
 ) -> str:
     """The agent speed section of results/bench.md."""
     load = os.getloadavg()[0]
+    single_threaded()
+    before = calibration_ms()
     figures = agent_speed(agent_files, protocol_path, episodes, loop_source, repeats, cache_dir)
+    after = calibration_ms()
     base = figures[agent_files[0]]
     cols = [f"{k}_ms" for k in SIM_STAGES + STAGES]
     lines = [
@@ -102,6 +143,10 @@ def run_agent_bench(
         "the share of steps the agent perceives on (the others drive on its floor memory); "
         "perception ms: features, localize, match and costmap of one perception; the stage "
         "columns are per step.",
+        "",
+        f"Machine speed: the live feature extraction (SIFT, 700 keypoints, 1.5x upscaled) of a "
+        f"fixed 160 x 120 image took {before:.1f} ms before the repeats and {after:.1f} ms "
+        "after (median of 20): compare steps/s from different days through it.",
         "",
         "| agent file | steps | successes | agent steps/s | loop steps/s | ratio | "
         "perceptions/step | perception ms | "
