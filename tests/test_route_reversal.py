@@ -219,3 +219,25 @@ def test_optional_parts_are_off_on_or_set_from_a_mapping():
     assert agent.reversal.max_frames == 25 and agent.look is None
     with pytest.raises(ConfigError, match="bad params"):
         make_agent(AgentSpec("p", "pixelloop", {"reverse": {"max_frame": 25}}))
+
+
+def test_a_drive_back_that_ends_rearms_the_check_while_repeats_remain():
+    reversal = RouteReversal(reach=0.1, repeat=1)
+    reversal.reset()
+    assert not reversal.ended()  # nothing driven yet
+    reversal.start(np.array([[1.0, 0.0, 0.0]]), [9])
+    assert not reversal.ended()  # driving
+    reversal.move(np.array([0.95, 0.0, 0.0]))
+    assert reversal.target() is None
+    assert reversal.ended()  # the first drive back is done: one more allowed
+    assert not reversal.ended()  # once only
+    reversal.start(np.array([[1.0, 0.0, 0.0]]), [8])
+    assert not reversal.ended()
+    reversal.stop()  # blocked on the way: it ended, but no repeat is left
+    assert reversal.reversals == 2 and not reversal.ended()
+    assert not RouteReversal(repeat=0).ended()
+    without = RouteReversal(reach=0.1)  # the default: no repeat
+    without.start(np.array([[1.0, 0.0, 0.0]]), [9])
+    without.ended()
+    without.stop()
+    assert not without.ended()

@@ -11,9 +11,10 @@ mapping sets the `Backtracker`'s fields).
 
 With `reverse`, an agent whose first view's costs rise with range (facing away from the goal)
 drives back along the map run, by the map run's visual odometry, when the map frames behind
-are cheaper (`agents/route_reversal.py`). With `look_around` it first turns a full circle and
-sets off from the best-scoring heading (`agents/look_around.py`), driving back only if no
-view it found is cheaper than the frames behind.
+are cheaper (`agents/route_reversal.py`); with `reverse: {repeat: N}` the first localization
+after a drive back ends checks again, up to N more times. With `look_around` it first turns a
+full circle and sets off from the best-scoring heading (`agents/look_around.py`), driving back
+only if no view it found is cheaper than the frames behind.
 
 With `home`, once the reference is cheap (the goal is near by the map's costs), the live view
 is fitted to the goal frame and the robot drives to the goal point that frame shows, placed
@@ -353,6 +354,8 @@ class PixelLoopAgent:
         if self.backtrack is not None:
             self.backtrack.searched(debug["mode"])
             self.counts["retraces"] = self.backtrack.retraces
+        if self.reversal is not None and self.reversal.ended():
+            self._first = True  # check the view again at the next localization (`repeat`)
         self.timings["control"] += time.perf_counter() - t0
         self.counts["global_searches"] = self.localizer.global_searches
         self.counts["recoveries"] = self.driver.recovery.triggered

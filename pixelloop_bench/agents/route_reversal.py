@@ -189,11 +189,16 @@ class RouteReversal:
     # re-measure the rest of the path from every perception that localizes on one of its
     # next frames, not only when looking back
     follow: bool = False
+    # drives back allowed after the first: when one ends (done or stopped), the next
+    # localization checks the view again as the first did, and may drive back again (a drive
+    # back ends at the cheapest frame within `max_frames`, which may face away once more)
+    repeat: int = 0
     _pose: np.ndarray = field(default_factory=lambda: np.zeros(3), init=False)
     _path: list = field(default_factory=list, init=False)  # (x, y, yaw, frame), next last
     _driven: float = field(default=0.0, init=False)  # metres since the last anchor
     _tries: int = field(default=-1, init=False)  # perceptions left facing back (-1: not)
     _facing: float | None = field(default=None, init=False)  # heading to face at the end
+    _was_active: bool = field(default=False, init=False)  # at the last `ended` call
     reversals: int = field(default=0, init=False)
     anchors: int = field(default=0, init=False)
 
@@ -201,6 +206,7 @@ class RouteReversal:
         self._pose = np.zeros(3)
         self._path = []
         self._driven, self._tries, self._facing = 0.0, -1, None
+        self._was_active = False
         self.reversals = self.anchors = 0
 
     @property
@@ -220,6 +226,13 @@ class RouteReversal:
         self._pose = integrate(self._pose, odometry)
         if self.active:
             self._driven += float(np.hypot(odometry[0], odometry[1]))
+
+    def ended(self) -> bool:
+        """Called once per step: True at the first call after a drive back ended (its path
+        done, or stopped) while `repeat` allows another one."""
+        ended = self._was_active and not self.active
+        self._was_active = self.active
+        return ended and self.reversals <= self.repeat
 
     def frames_back(self, reference: int, frame_costs: np.ndarray, score: float) -> list[int]:
         """Map frames from the one behind the reference down to the cheapest within
