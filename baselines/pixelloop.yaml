@@ -16,8 +16,12 @@ params:
   # when the first view's costs rise with range (facing away from the goal) and the map
   # frames behind are cheaper, drive back along the map run by its visual odometry (tuning
   # protocol, detected loops: 30 of 48 episodes against 26, 7 gained and 3 lost; episodes
-  # whose goal lies back along the route: 15 of 27 against 10)
-  reverse: true
+  # whose goal lies back along the route: 15 of 27 against 10). A drive back ends at the
+  # cheapest frame within 40 behind, which may face away again, or passes the goal blind:
+  # `repeat: 2` checks the view again at the first localization after one ends, up to twice
+  # (tuning protocol, detected loops: 34 of 48 against 31, 3 gained and none lost, SPL-A 48.0
+  # against 43.8; the 35 episodes that drive back at most once are the same step for step)
+  reverse: {repeat: 2}
   # once the reference is cheap (the goal within 3 m by the map's costs), fit the live view
   # to the goal frame (directly, or through the reference and the map run's odometry) and
   # drive to the goal point it shows: near the goal the camera does not see the floor it
