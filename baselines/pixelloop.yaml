@@ -20,7 +20,8 @@ params:
   # cheapest frame within 40 behind, which may face away again, or passes the goal blind:
   # `repeat: 2` checks the view again at the first localization after one ends, up to twice
   # (tuning protocol, detected loops: 34 of 48 against 31, 3 gained and none lost, SPL-A 48.0
-  # against 43.8; the 35 episodes that drive back at most once are the same step for step)
+  # against 43.8; the 35 episodes that drive back at most once are the same step for step;
+  # validation protocol: 10 of 12 against 11, val_0-g0-s0 lost to a second drive back)
   reverse: {repeat: 2}
   # once the reference is cheap (the goal within 3 m by the map's costs), fit the live view
   # to the goal frame (directly, or through the reference and the map run's odometry) and
