@@ -197,16 +197,14 @@ def test_agent_bench_separates_the_agent_from_the_simulator():
 def test_agent_bench_calibration_image_gives_the_live_matcher_full_work():
     """The machine-speed figure times the live feature extraction on a fixed image: it must be
     the same image every time and give the detector as many keypoints as a live view."""
-    from pixelloop_bench.bench.agent_bench import calibration_image
-    from pixelloop_bench.perception.classical import ClassicalMatcher
-    from pixelloop_bench.perception.types import View
-    from pixelloop_bench.sim.camera import Intrinsics
+    from pixelloop_bench.bench.agent_bench import calibration_image, calibration_view
 
     image = calibration_image()
     assert image.shape == (120, 160, 3) and image.dtype == np.uint8
     assert np.array_equal(image, calibration_image())
-    view = View(image, np.ones((120, 160), np.float32), Intrinsics.from_hfov(160, 120, 90.0))
-    assert len(ClassicalMatcher(max_features=700).features(view).keypoints) == 700
+    view, matcher = calibration_view()
+    assert np.array_equal(view.rgb, image)
+    assert len(matcher.features(view).keypoints) == 700
 
 
 PARENT = """

@@ -41,9 +41,12 @@ def calibration_image(width: int = 160, height: int = 120) -> np.ndarray:
     return np.repeat((255 * grey).astype(np.uint8)[..., None], 3, axis=2)
 
 
-def calibration_ms(repeats: int = 20) -> float:
-    """Median milliseconds of the PixelLoop agent's live feature extraction (classical SIFT,
-    700 keypoints, its upscaling) on `calibration_image`, one thread."""
+CALIBRATION_KEYPOINTS = 700  # the PixelLoop agent's live matcher (baselines/pixelloop.yaml)
+
+
+def calibration_view():
+    """`calibration_image` as a View and the live matcher that describes it (classical SIFT,
+    `CALIBRATION_KEYPOINTS`, the matcher's default upscaling)."""
     from pixelloop_bench.perception.classical import ClassicalMatcher
     from pixelloop_bench.perception.types import View
     from pixelloop_bench.sim.camera import Intrinsics
@@ -51,7 +54,12 @@ def calibration_ms(repeats: int = 20) -> float:
     image = calibration_image()
     intr = Intrinsics.from_hfov(image.shape[1], image.shape[0], 90.0)
     view = View(image, np.ones(image.shape[:2], np.float32), intr, "calibration")
-    matcher = ClassicalMatcher(max_features=700)
+    return view, ClassicalMatcher(max_features=CALIBRATION_KEYPOINTS)
+
+
+def calibration_ms(repeats: int = 20) -> float:
+    """Median milliseconds of the live feature extraction of `calibration_view`, one thread."""
+    view, matcher = calibration_view()
     matcher.features(view)
     times = []
     for _ in range(repeats):
@@ -144,9 +152,10 @@ def run_agent_bench(
         "perception ms: features, localize, match and costmap of one perception; the stage "
         "columns are per step.",
         "",
-        f"Machine speed: the live feature extraction (SIFT, 700 keypoints, 1.5x upscaled) of a "
-        f"fixed 160 x 120 image took {before:.1f} ms before the repeats and {after:.1f} ms "
-        "after (median of 20): compare steps/s from different days through it.",
+        f"Machine speed: the live feature extraction (SIFT, {CALIBRATION_KEYPOINTS} keypoints, "
+        f"{calibration_view()[1].params.upscale}x upscaled) of a fixed 160 x 120 image took "
+        f"{before:.1f} ms before the repeats and {after:.1f} ms after (median of 20): compare "
+        "steps/s from different days through it.",
         "",
         "| agent file | steps | successes | agent steps/s | loop steps/s | ratio | "
         "perceptions/step | perception ms | "
