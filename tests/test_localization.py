@@ -36,8 +36,8 @@ class FakeDescriptors:
     def __init__(self) -> None:
         self.near = 0
 
-    def similarity(self, rgb):
-        return -np.abs(np.arange(N_FRAMES) - self.near).astype(float)
+    def similarity(self, rgb, frames):
+        return -np.abs(np.asarray(frames) - self.near).astype(float)
 
 
 def make_localizer(**config) -> tuple[VisualLocalizer, FakeMatcher, FakeDescriptors]:
@@ -51,7 +51,7 @@ def make_localizer(**config) -> tuple[VisualLocalizer, FakeMatcher, FakeDescript
     matcher = FakeMatcher()
     loc = VisualLocalizer(navmap, matcher, LocalizerConfig(**config))
     descriptors = FakeDescriptors()
-    loc._shared["descriptors"] = descriptors
+    loc._shared["dense-vlad"] = descriptors
     return loc, matcher, descriptors
 
 
@@ -118,3 +118,20 @@ def test_lost_localizer_searches_globally_every_few_perceptions():
         kinds.append("global" if sorted(tried) == [89, 90, 91] else "window")
     assert kinds == ["window", "window", "global", "window", "window", "global"]
     assert loc.global_searches == 2
+
+
+def test_relocalization_and_global_search_rank_by_their_own_place_descriptors():
+    loc, matcher, dense = make_localizer(
+        window=2,
+        verify=2,
+        retrieve=3,
+        relocalize=3,
+        lost_after=10,
+        relocalize_with="coarse-dense-vlad",
+    )
+    coarse = FakeDescriptors()
+    loc._shared["coarse-dense-vlad"] = coarse
+    dense.near, coarse.near = 80, 44  # they disagree: each search shows which it used
+    assert sorted(localize(loc, matcher)) == [79, 80, 81]  # first step: global, dense-vlad
+    loc.reference = 40  # nothing verified: the window 36..44 is searched next
+    assert sorted(localize(loc, matcher)) == [42, 43, 44]  # relocalizing: coarse-dense-vlad

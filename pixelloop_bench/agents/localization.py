@@ -1,16 +1,16 @@
 """Visual localization against the map frames: which map frames does the live image see, and
 through which pixel matches.
 
-At the start (or when lost) every map frame is a candidate: a global descriptor (single-frame
-VLAD of dense RootSIFT on the loop detector's vocabulary) ranks them and the best `retrieve`
-are verified by the matcher. Afterwards only a window of frames around the last reference,
-plus the frames it closes loops with, are candidates: each step verifies the reference and
-`verify - 1` others taken in turn (the whole window every few steps); when too few
-matches survive, the window widens step by step (relocalization: with `relocalize` > 0 the
-global descriptor ranks the widened window and its best `relocalize` frames are verified),
-and after `lost_after` failures the search goes global again, once every `global_every`
-perceptions while lost. A candidate is verified when the matcher keeps at least
-`min_matches`.
+At the start (or when lost) every map frame is a candidate: a place descriptor
+(`agents/place_ranking`: by default the single-frame VLAD of dense RootSIFT on the loop
+detector's vocabulary) ranks them and the best `retrieve` are verified by the matcher.
+Afterwards only a window of frames around the last reference, plus the frames it closes loops
+with, are candidates: each step verifies the reference and `verify - 1` others taken in turn
+(the whole window every few steps); when too few matches survive, the window widens step by
+step (relocalization: with `relocalize` > 0 the place descriptor `relocalize_with` ranks the
+widened window and its best `relocalize` frames are verified), and after `lost_after` failures
+the search goes global again, once every `global_every` perceptions while lost. A candidate is
+verified when the matcher keeps at least `min_matches`.
 
 `OracleLocalizer` (an ablation, named in the tables) picks the map frames whose poses are
 nearest the true live pose instead of retrieving them.
@@ -18,14 +18,16 @@ nearest the true live pose instead of retrieving them.
 
 from __future__ import annotations
 
-import io
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from pixelloop_bench.io import atomic_write_bytes
+from pixelloop_bench.agents.place_ranking import (
+    COARSE_WIDTH,
+    PLACE_DESCRIPTORS,
+    DenseVlad,
+)
 from pixelloop_bench.paths import cache_root
 from pixelloop_bench.perception.types import Matches, View
 
@@ -42,6 +44,8 @@ class LocalizerConfig:
     # others search the widened window: a global search matches `retrieve` frames)
     relocalize: int = 0  # after a failed perception, verify the widened window's best frames
     # by global descriptor, this many; 0: take them in turn, `verify` per step, as tracking
+    retrieve_with: str = "dense-vlad"  # the place descriptor of a global search ...
+    relocalize_with: str = "dense-vlad"  # ... and of relocalization (`agents/place_ranking`)
 
     def __post_init__(self) -> None:
         values = (self.window, self.verify, self.retrieve, self.min_matches, self.lost_after)
@@ -49,6 +53,11 @@ class LocalizerConfig:
             raise ValueError(f"localizer settings must be >= 1: {self}")
         if self.relocalize < 0:
             raise ValueError(f"relocalize must be >= 0, got {self.relocalize}")
+        for name in ("retrieve_with", "relocalize_with"):
+            if getattr(self, name) not in PLACE_DESCRIPTORS:
+                raise ValueError(
+                    f"{name} must be one of {PLACE_DESCRIPTORS}, got {getattr(self, name)!r}"
+                )
 
 
 @dataclass
@@ -57,40 +66,6 @@ class Candidate:
     matches: Matches  # pixels_a: live image, pixels_b: map frame
     pose: object | None = None  # the relative pose that verified them, when the matcher
     # gives it (`verify_features`): the chosen reference is densified from it
-
-
-class GlobalDescriptors:
-    """Single-frame VLAD of every map frame (computed once per scene)."""
-
-    def __init__(self, rgbs, cache_file: Path | None = None) -> None:
-        """`rgbs`: a sequence of the map frames' RGB images; `cache_file`: where the map's
-        descriptors are kept (the vocabulary digest is part of the name)."""
-        from pixelloop_bench.loops.features import DenseSift, to_gray
-        from pixelloop_bench.loops.vocabulary import load_vocabulary
-
-        self.vocabulary = load_vocabulary()
-        self._dense = DenseSift(self.vocabulary.dense)
-        self._gray = to_gray
-        path = None
-        if cache_file is not None:
-            path = cache_file.with_name(f"{cache_file.stem}-{self.vocabulary.digest}.npy")
-        if path is not None and path.exists():
-            self.map = np.load(path)
-        else:
-            self.map = np.stack([self.describe(rgb) for rgb in rgbs])
-            if path is not None:
-                buf = io.BytesIO()
-                np.save(buf, self.map)
-                atomic_write_bytes(path, buf.getvalue())
-
-    def describe(self, rgb: np.ndarray) -> np.ndarray:
-        from pixelloop_bench.loops.sequence_vlad import frame_residuals, normalise_vlad
-
-        res = frame_residuals(self._dense(self._gray(rgb)), self.vocabulary.words)
-        return normalise_vlad(res[None])[0]
-
-    def similarity(self, rgb: np.ndarray) -> np.ndarray:
-        return self.map @ self.describe(rgb)
 
 
 class VisualLocalizer:
@@ -108,14 +83,15 @@ class VisualLocalizer:
         self.global_searches = 0
         self._turn = 0
 
-    @property
-    def descriptors(self) -> GlobalDescriptors:
-        if "descriptors" not in self._shared:
+    def place_descriptor(self, name: str) -> DenseVlad:
+        """The place descriptor `name` of this map (built once, shared across episodes)."""
+        if name not in self._shared:
             run = self.navmap.run
             rgbs = (run.rgb(i) for i in range(len(run)))
-            path = cache_root(self.navmap.cache_dir) / "localization" / f"{run.key}-vlad.npy"
-            self._shared["descriptors"] = GlobalDescriptors(rgbs, path)
-        return self._shared["descriptors"]
+            root = cache_root(self.navmap.cache_dir) / "localization"
+            width = COARSE_WIDTH if name == "coarse-dense-vlad" else None
+            self._shared[name] = DenseVlad(rgbs, root / f"{run.key}-vlad.npy", width)
+        return self._shared[name]
 
     def map_features(self, i: int):
         if i not in self._features:
@@ -176,7 +152,8 @@ class VisualLocalizer:
         relocalizing = not global_search and self.failures > 0 and self.cfg.relocalize > 0
         if global_search or relocalizing:
             k = self.cfg.relocalize if relocalizing else k
-            sim = self.descriptors.similarity(view.rgb)[frames]
+            name = self.cfg.relocalize_with if relocalizing else self.cfg.retrieve_with
+            sim = self.place_descriptor(name).similarity(view.rgb, frames)
             order = frames[np.argsort(-sim, kind="stable")][:k]
         else:
             order = self.tracking_order(frames, k)

@@ -1,0 +1,62 @@
+"""The place descriptors that rank map frames for the localizer (`agents/place_ranking`)."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import cv2
+import numpy as np
+import pytest
+
+from pixelloop_bench.agents.localization import LocalizerConfig, VisualLocalizer
+from pixelloop_bench.agents.place_ranking import COARSE_WIDTH, DenseVlad
+
+
+def test_localizer_config_rejects_an_unknown_place_descriptor():
+    with pytest.raises(ValueError, match="relocalize_with must be one of"):
+        LocalizerConfig(relocalize_with="netvlad")
+
+
+def textured(seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    noise = rng.uniform(0, 255, size=(30, 40, 3)).astype(np.uint8)
+    return cv2.resize(noise, (160, 120), interpolation=cv2.INTER_CUBIC)
+
+
+class _Run:
+    """A map run of a few images."""
+
+    key = "run"
+
+    def __init__(self, rgbs: list[np.ndarray]) -> None:
+        self._rgbs = rgbs
+
+    def __len__(self) -> int:
+        return len(self._rgbs)
+
+    def rgb(self, i: int) -> np.ndarray:
+        return self._rgbs[i]
+
+
+def test_coarse_dense_vlad_keeps_its_own_cache_and_still_tells_places_apart(tmp_path):
+    rgbs = [textured(s) for s in range(3)]
+    cache = tmp_path / "run-vlad.npy"
+    full = DenseVlad(rgbs, cache)
+    coarse = DenseVlad(rgbs, cache, width=COARSE_WIDTH)
+    assert len(list(tmp_path.iterdir())) == 2  # one file each: neither loads the other's
+    assert not np.allclose(full.map, coarse.map)
+    np.testing.assert_array_equal(DenseVlad([], cache, width=COARSE_WIDTH).map, coarse.map)
+    shifted = np.roll(rgbs[1], 2, axis=1)  # the same place, the camera turned a little
+    sim = coarse.similarity(shifted, np.arange(3))
+    assert int(np.argmax(sim)) == 1 and sim[1] > sim[[0, 2]].max() + 0.2
+
+
+def test_the_localizer_builds_each_named_descriptor_once_per_map(tmp_path):
+    rgbs = [textured(s) for s in range(3)]
+    navmap = SimpleNamespace(run=_Run(rgbs), shared={}, cache_dir=tmp_path)
+    loc = VisualLocalizer(navmap, object(), LocalizerConfig())
+    coarse = loc.place_descriptor("coarse-dense-vlad")
+    assert coarse.width == COARSE_WIDTH and loc.place_descriptor("coarse-dense-vlad") is coarse
+    assert loc.place_descriptor("dense-vlad").width is None
+    names = sorted(p.name for p in (tmp_path / "localization").iterdir())
+    assert len(names) == 2 and "-w80-" in names[1] and "-w80-" not in names[0]
