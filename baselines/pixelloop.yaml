@@ -47,3 +47,8 @@ params:
     # its best 8 frames instead of 2 in turn (tuning protocol, detected loops: 26 of 48
     # episodes against 20 of 48, 6 gained and none lost)
     relocalize: 8
+    # ranked by the dense place descriptor of the image shrunk to 80 px (the same grid at half
+    # the resolution, ~4x cheaper; `agents/place_ranking`) instead of 160 px (tuning protocol,
+    # detected loops: 35 of 48 episodes against 34, 2 gained and 1 lost, SPL-A 49.6 against
+    # 48.0; at the global search it took 24 of the first 39 against 27, so that stays full)
+    relocalize_with: coarse-dense-vlad
