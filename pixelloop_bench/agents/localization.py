@@ -23,12 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pixelloop_bench.agents.place_ranking import (
-    COARSE_WIDTH,
-    PLACE_DESCRIPTORS,
-    DenseVlad,
-)
-from pixelloop_bench.paths import cache_root
+from pixelloop_bench.agents.place_ranking import PLACE_DESCRIPTORS, DenseVlad, place_descriptor
 from pixelloop_bench.perception.types import Matches, View
 
 
@@ -56,7 +51,7 @@ class LocalizerConfig:
         for name in ("retrieve_with", "relocalize_with"):
             if getattr(self, name) not in PLACE_DESCRIPTORS:
                 raise ValueError(
-                    f"{name} must be one of {PLACE_DESCRIPTORS}, got {getattr(self, name)!r}"
+                    f"{name} must be one of {tuple(PLACE_DESCRIPTORS)}, got {getattr(self, name)!r}"
                 )
 
 
@@ -86,11 +81,7 @@ class VisualLocalizer:
     def place_descriptor(self, name: str) -> DenseVlad:
         """The place descriptor `name` of this map (built once, shared across episodes)."""
         if name not in self._shared:
-            run = self.navmap.run
-            rgbs = (run.rgb(i) for i in range(len(run)))
-            root = cache_root(self.navmap.cache_dir) / "localization"
-            width = COARSE_WIDTH if name == "coarse-dense-vlad" else None
-            self._shared[name] = DenseVlad(rgbs, root / f"{run.key}-vlad.npy", width)
+            self._shared[name] = place_descriptor(name, self.navmap.run, self.navmap.cache_dir)
         return self._shared[name]
 
     def map_features(self, i: int):

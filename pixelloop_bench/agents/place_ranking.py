@@ -18,14 +18,14 @@ from __future__ import annotations
 import io
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from pixelloop_bench.io import atomic_write_bytes
 from pixelloop_bench.loops.sequence_vlad import frame_residuals, normalise_vlad
 
 COARSE_WIDTH = 80  # coarse-dense-vlad: images shrunk to this width
-PLACE_DESCRIPTORS = ("dense-vlad", "coarse-dense-vlad")
+# name: the width images are shrunk to first (None: the dense grid's own 160 px)
+PLACE_DESCRIPTORS = {"dense-vlad": None, "coarse-dense-vlad": COARSE_WIDTH}
 
 
 class DenseVlad:
@@ -35,11 +35,11 @@ class DenseVlad:
         """`rgbs`: a sequence of the map frames' RGB images; `cache_file`: where the map's
         descriptors are kept (the vocabulary digest is part of the name); `width`: shrink
         images to this width first (the grid scales with it)."""
-        from pixelloop_bench.loops.features import DenseSift, to_gray
+        from pixelloop_bench.loops.features import BASE_WIDTH, DenseSift, to_gray
         from pixelloop_bench.loops.vocabulary import load_vocabulary
 
         self.vocabulary = load_vocabulary()
-        self._dense = DenseSift(self.vocabulary.dense)
+        self._dense = DenseSift(self.vocabulary.dense, width or BASE_WIDTH)
         self._gray = to_gray
         self.width = width
         path = None
@@ -56,13 +56,18 @@ class DenseVlad:
                 atomic_write_bytes(path, buf.getvalue())
 
     def describe(self, rgb: np.ndarray) -> np.ndarray:
-        gray = self._gray(rgb)
-        if self.width is not None and gray.shape[1] > self.width:
-            h = max(1, round(gray.shape[0] * self.width / gray.shape[1]))
-            gray = cv2.resize(gray, (self.width, h), interpolation=cv2.INTER_AREA)
-        res = frame_residuals(self._dense(gray), self.vocabulary.words)
+        res = frame_residuals(self._dense(self._gray(rgb)), self.vocabulary.words)
         return normalise_vlad(res[None])[0]
 
     def similarity(self, rgb: np.ndarray, frames: np.ndarray) -> np.ndarray:
         """Cosine similarity of the live image to each of `frames`."""
         return self.map[frames] @ self.describe(rgb)
+
+
+def place_descriptor(name: str, run, cache_dir=None) -> DenseVlad:
+    """The place descriptor `name` (a key of `PLACE_DESCRIPTORS`) of a map run's frames."""
+    from pixelloop_bench.paths import cache_root
+
+    rgbs = (run.rgb(i) for i in range(len(run)))
+    cache_file = cache_root(cache_dir) / "localization" / f"{run.key}-vlad.npy"
+    return DenseVlad(rgbs, cache_file, PLACE_DESCRIPTORS[name])

@@ -137,6 +137,7 @@ def run_agent_bench(
     figures = agent_speed(agent_files, protocol_path, episodes, loop_source, repeats, cache_dir)
     after = calibration_ms()
     base = figures[agent_files[0]]
+    upscale = calibration_view()[1].params.upscale
     cols = [f"{k}_ms" for k in SIM_STAGES + STAGES]
     lines = [
         f"## Agent speed, one core ({protocol_path}, first {episodes} episodes, "
@@ -153,7 +154,7 @@ def run_agent_bench(
         "columns are per step.",
         "",
         f"Machine speed: the live feature extraction (SIFT, {CALIBRATION_KEYPOINTS} keypoints, "
-        f"{calibration_view()[1].params.upscale}x upscaled) of a fixed 160 x 120 image took "
+        f"{upscale}x upscaled) of a fixed 160 x 120 image took "
         f"{before:.1f} ms before the repeats and {after:.1f} ms after (median of 20): compare "
         "steps/s from different days through it.",
         "",

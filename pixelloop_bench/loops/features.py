@@ -42,8 +42,10 @@ def root_sift(desc: np.ndarray | None) -> np.ndarray:
 class DenseSift:
     """RootSIFT on a regular grid."""
 
-    def __init__(self, params: DenseParams | None = None) -> None:
+    def __init__(self, params: DenseParams | None = None, max_width: int = BASE_WIDTH) -> None:
+        """`max_width`: wider images are shrunk to it first (the grid keeps its cells)."""
         self.params = params or DenseParams()
+        self.max_width = int(max_width)
         self._sift = cv2.SIFT_create()
         self._grids: dict[tuple[int, int], list[cv2.KeyPoint]] = {}
 
@@ -60,11 +62,12 @@ class DenseSift:
         return self._grids[(height, width)]
 
     def __call__(self, gray: np.ndarray) -> np.ndarray:
-        """(M, 128) RootSIFT; patches without any gradient are dropped. Larger images are
-        first shrunk to 160 px width: the words were learned there, and the cost stays put."""
+        """(M, 128) RootSIFT; patches without any gradient are dropped. Images wider than
+        `max_width` (160 px: the words were learned there) are first shrunk to it, so the cost
+        stays put."""
         h, w = gray.shape
-        if w > BASE_WIDTH:
-            size = (BASE_WIDTH, max(1, round(h * BASE_WIDTH / w)))
+        if w > self.max_width:
+            size = (self.max_width, max(1, round(h * self.max_width / w)))
             gray = cv2.resize(gray, size, interpolation=cv2.INTER_AREA)
         _, desc = self._sift.compute(gray, self._grid(*gray.shape))
         raw = np.zeros((0, 128), np.float32) if desc is None else desc
