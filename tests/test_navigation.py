@@ -8,6 +8,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from pixelloop_bench.agents.pixelloop import reference_score
@@ -101,6 +102,29 @@ def test_loop_gains_pair_episodes_with_the_no_loop_run():
     twin = {**recs[0], "episode": "b"}
     with pytest.raises(ValueError, match="recorded by more than one configuration"):
         loop_gains([*recs, twin])
+
+
+def test_tables_do_not_depend_on_the_order_records_were_written_in(tmp_path):
+    """A resumed or parallel run writes records as episodes finish: the rows, and the
+    bootstrap intervals over episodes, must come out the same in any order."""
+    import random
+
+    rng = random.Random(3)
+    recs = []
+    for i in range(12):
+        eid, d0, short = f"e{i:02d}", 3.0 + i % 4, i % 2 == 0
+        recs.append(_record(eid, "PixelLoop", "detected", i % 3 != 0, d0, d0 + i, 0.3, short))
+        recs.append(_record(eid, "PixelLoop", "gt-covisibility", i % 4 != 0, d0, d0, 0.3, short))
+        recs.append(_record(eid, "PixelLoop", "none", i % 2 == 0, d0, 2 * d0, 1.0, short))
+    shuffled = recs[:]
+    rng.shuffle(shuffled)
+    for shortcut_only in (False, True):
+        a, b = nav_table(recs, shortcut_only), nav_table(shuffled, shortcut_only)
+        pd.testing.assert_frame_equal(a, b)
+        assert list(a["loops"]) == ["None", "GT-Covisibility", "Detected"]
+        ga, gb = loop_gains(recs, shortcut_only), loop_gains(shuffled, shortcut_only)
+        pd.testing.assert_frame_equal(ga, gb)
+        assert ga["dSR_low"].lt(ga["dSR_high"]).all()  # a real interval, not a constant
 
 
 def test_seeds_are_rows_of_their_own_and_spread_over_seeds(tmp_path):

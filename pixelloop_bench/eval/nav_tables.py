@@ -34,6 +34,7 @@ PAPER_TABLE_II = (
     ("ObjectReact", "SeqVLAD + UFM", 67.12, 69.37, 46.82, 68.35),
 )
 GROUP = ("agent", "loop_source", "matcher", "depth", "localization", "privileged", "seed")
+_LOOP_ORDER = {"none": 0, "gt-covisibility": 1, "detected": 2}
 
 
 def agent_label(agent: str, loop_source: str) -> str:
@@ -43,11 +44,25 @@ def agent_label(agent: str, loop_source: str) -> str:
     return agent
 
 
+def _in_order(df: pd.DataFrame) -> pd.DataFrame:
+    """The records in a fixed order whatever order they were written in (a resumed or
+    parallel run writes them as episodes finish): by agent name, then loop sources none,
+    gt-covisibility, detected and any other, seed, episode id. So the tables, and the
+    bootstrap over episodes, depend on the records alone."""
+    if df.empty:
+        return df
+    df["seed"] = df["seed"].fillna(0).astype(int) if "seed" in df else 0
+    rank = df["loop_source"].map(lambda s: _LOOP_ORDER.get(s, len(_LOOP_ORDER)))
+    keys = ["agent", "_rank", "loop_source", "seed", "episode"]
+    df = df.assign(_rank=rank).sort_values(keys, kind="stable").drop(columns="_rank")
+    return df.reset_index(drop=True)
+
+
 def _frame(records: Iterable[dict], shortcut_only: bool) -> pd.DataFrame:
     """The records as a table, with every use of ground truth flagged as `privileged`: the
     privileged option, oracle localization, or a ground-truth matcher (which sees the live
     pose and rendered depth); records from before seeds existed ran seed 0."""
-    df = pd.DataFrame(list(records))
+    df = _in_order(pd.DataFrame(list(records)))
     if df.empty:
         return df
     if shortcut_only:
@@ -57,7 +72,6 @@ def _frame(records: Iterable[dict], shortcut_only: bool) -> pd.DataFrame:
         | (df["localization"] == "oracle")
         | df["matcher"].map(_ground_truth_matcher)
     )
-    df["seed"] = df["seed"].fillna(0).astype(int) if "seed" in df else 0
     return df
 
 
@@ -107,7 +121,9 @@ def loop_gains(records: Iterable[dict], shortcut_only: bool = False) -> pd.DataF
     same = [g for g in GROUP if g != "loop_source"]
     rows = []
     for key, group in df.groupby(same, sort=False):
-        by_loops = {src: g.set_index("episode") for src, g in group.groupby("loop_source")}
+        by_loops = {
+            src: g.set_index("episode") for src, g in group.groupby("loop_source", sort=False)
+        }
         for src, runs in by_loops.items():
             if runs.index.has_duplicates:
                 raise ValueError(
@@ -186,7 +202,7 @@ def speed_table(records: Iterable[dict]) -> pd.DataFrame:
     """Per configuration: steps per second of the whole loop (agent + simulator) and the
     milliseconds per step of each stage, over all steps of all episodes; peak memory."""
     rows = []
-    df = pd.DataFrame(list(records))
+    df = _in_order(pd.DataFrame(list(records)))
     if df.empty or "timings" not in df:
         return pd.DataFrame()
     for key, group in df.groupby(["agent", "loop_source"], sort=False):
