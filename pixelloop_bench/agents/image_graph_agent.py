@@ -41,7 +41,12 @@ from pixelloop_bench.agents.live_matchers import (
     live_matchers,
     live_view,
 )
-from pixelloop_bench.agents.localization import Candidate, LocalizerConfig, make_localizer
+from pixelloop_bench.agents.localization import (
+    Candidate,
+    LocalizerConfig,
+    make_localizer,
+    prepare_place_descriptors,
+)
 from pixelloop_bench.agents.odometry_frame import from_robot, integrate, to_robot
 from pixelloop_bench.agents.route_reversal import MapOdometry, planar_ransac
 from pixelloop_bench.perception.pixel_geometry import lift, sample_depth
@@ -98,6 +103,10 @@ class ImageGraphAgent:
         self.backtrack = optional_part(Backtracker, retrace)
         self.debug: dict = {}
         self.timings: dict[str, float] = {}
+
+    def prepare_map_run(self, run, cache_dir=None) -> None:
+        """The map frames' place descriptors, built once per scene by `eval` (as PixelLoop's)."""
+        prepare_place_descriptors(run, self.localizer_config, cache_dir)
 
     def reset(self, episode: Episode, context: AgentContext) -> None:
         navmap = context.extras.get("navmap")

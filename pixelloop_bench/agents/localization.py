@@ -55,6 +55,22 @@ class LocalizerConfig:
                 )
 
 
+def place_descriptor_names(config: LocalizerConfig) -> tuple[str, ...]:
+    """The place descriptors a localizer with `config` ranks map frames by: the global
+    search's (every episode starts with one) and, with `relocalize` > 0, relocalization's."""
+    names = [config.retrieve_with]
+    if config.relocalize > 0:
+        names.append(config.relocalize_with)
+    return tuple(dict.fromkeys(names))
+
+
+def prepare_place_descriptors(run, config: LocalizerConfig, cache_dir=None) -> None:
+    """Describe every map frame of `run` with the place descriptors `config` uses and cache
+    them on disk, so that no episode has to (`eval` does this per scene while preparing)."""
+    for name in place_descriptor_names(config):
+        place_descriptor(name, run, cache_dir)
+
+
 @dataclass
 class Candidate:
     frame: int

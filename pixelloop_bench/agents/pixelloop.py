@@ -41,7 +41,12 @@ from pixelloop_bench.agents.live_matchers import (
     live_matchers,
     live_view,
 )
-from pixelloop_bench.agents.localization import Candidate, LocalizerConfig, make_localizer
+from pixelloop_bench.agents.localization import (
+    Candidate,
+    LocalizerConfig,
+    make_localizer,
+    prepare_place_descriptors,
+)
 from pixelloop_bench.agents.look_around import LookAround, cost_rise
 from pixelloop_bench.agents.route_reversal import MapOdometry, RouteReversal
 from pixelloop_bench.protocol.schema import Episode
@@ -88,6 +93,12 @@ class PixelLoopAgent:
         self.homing = optional_part(GoalHoming, home)
         self.debug: dict = {}
         self.timings: dict[str, float] = {}
+
+    def prepare_map_run(self, run, cache_dir=None) -> None:
+        """Build what this agent would otherwise compute in its first episode on a map run:
+        the place descriptors of every map frame (`eval` calls it once per scene while it
+        prepares the maps, in parallel over scenes)."""
+        prepare_place_descriptors(run, self.localizer_config, cache_dir)
 
     def reset(self, episode: Episode, context: AgentContext) -> None:
         navmap = context.extras.get("navmap")

@@ -91,8 +91,10 @@ def prepare_scene(
     protocol: Protocol,
     configs: list[tuple[str, str, str]],
     cache_dir=None,
+    specs: list[AgentSpec] = (),
 ) -> dict:
-    """Loops, maps and goal plans of one scene for every (loop source, matcher, depth)."""
+    """Loops, maps and goal plans of one scene for every (loop source, matcher, depth), and
+    what the agents of `specs` build once per map run (`prepare_agents`)."""
     from pixelloop_bench.agents.navmap import NavMap
     from pixelloop_bench.mapping.maprun import load_map_run
     from pixelloop_bench.scenes.scene import load_scene
@@ -121,15 +123,33 @@ def prepare_scene(
                 "seconds": round(time.perf_counter() - t1, 1),
             }
         )
+    prepare_agents(run, specs, cache_dir)
     out["seconds"] = round(time.perf_counter() - t0, 1)
     return out
+
+
+def prepare_agents(run, specs: list[AgentSpec], cache_dir=None) -> None:
+    """Call each agent's optional `prepare_map_run(run, cache_dir)`: what it would otherwise
+    compute (and cache) in its first episode on the scene, in every worker at once, is built
+    here once per scene, in parallel over scenes."""
+    from pixelloop_bench.agents.registry import make_agent
+
+    done = set()
+    for spec in specs:
+        key = (spec.agent, json.dumps(spec.params, sort_keys=True, default=str))
+        if key in done:
+            continue
+        done.add(key)
+        hook = getattr(make_agent(spec), "prepare_map_run", None)
+        if hook is not None:
+            hook(run, cache_dir)
 
 
 def prepare(protocol: Protocol, specs: list[AgentSpec], scenes: list[str], opts: EvalOptions):
     configs = sorted({(s.loop_source, s.matcher, s.depth) for s in specs if s.matcher != "none"})
     if not configs:
         return []
-    args = [(name, protocol, configs, opts.cache_dir) for name in scenes]
+    args = [(name, protocol, configs, opts.cache_dir, specs) for name in scenes]
     if opts.workers <= 1:
         return [prepare_scene(*a) for a in args]
     with ProcessPoolExecutor(
