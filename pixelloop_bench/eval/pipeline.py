@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -91,7 +92,7 @@ def prepare_scene(
     protocol: Protocol,
     configs: list[tuple[str, str, str]],
     cache_dir=None,
-    specs: list[AgentSpec] = (),
+    specs: Sequence[AgentSpec] = (),
 ) -> dict:
     """Loops, maps and goal plans of one scene for every (loop source, matcher, depth), and
     what the agents of `specs` build once per map run (`prepare_agents`)."""
@@ -128,7 +129,7 @@ def prepare_scene(
     return out
 
 
-def prepare_agents(run, specs: list[AgentSpec], cache_dir=None) -> None:
+def prepare_agents(run, specs: Sequence[AgentSpec], cache_dir=None) -> None:
     """Call each agent's optional `prepare_map_run(run, cache_dir)`: what it would otherwise
     compute (and cache) in its first episode on the scene, in every worker at once, is built
     here once per scene, in parallel over scenes."""
