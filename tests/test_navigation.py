@@ -13,7 +13,13 @@ import pytest
 
 from pixelloop_bench.agents.pixelloop import reference_score
 from pixelloop_bench.agents.registry import load_agent_spec
-from pixelloop_bench.eval.nav_tables import loop_gains, nav_table, seed_spread, write_nav_tables
+from pixelloop_bench.eval.nav_tables import (
+    loop_gains,
+    nav_table,
+    seed_gains,
+    seed_spread,
+    write_nav_tables,
+)
 from pixelloop_bench.eval.runner import SensorDepth, draw_name
 from pixelloop_bench.paths import repo_root
 
@@ -148,6 +154,43 @@ def test_seeds_are_rows_of_their_own_and_spread_over_seeds(tmp_path):
     assert seed_spread(seed0).empty
     write_nav_tables(seed0 + seed1, tmp_path, "test")
     assert "## Over seeds" in (tmp_path / "nav.md").read_text()
+
+
+def test_gains_over_seeds_average_each_episode_over_the_seeds_both_ran(tmp_path):
+    rec = _record
+    runs = {  # (loops, seed) -> successes on episodes a, b, c, d
+        ("detected", 0): (True, True, False, True),
+        ("detected", 1): (True, False, True, True),
+        ("none", 0): (False, True, False, False),
+        ("none", 1): (False, False, False, True),
+        ("none", 2): (True, True, True, True),  # no detected run with seed 2: left out
+    }
+    recs = []
+    for (loops, seed), outcome in runs.items():
+        for eid, ok in zip("abcd", outcome, strict=True):
+            if (loops, seed, eid) == ("none", 1, "d"):
+                continue  # not run: episode d is left out of the paired gain
+            p = 4.0 if loops == "detected" else 8.0
+            recs.append({**rec(eid, "PixelLoop", loops, ok, 4.0, p, 0.2, eid == "a"), "seed": seed})
+    row = seed_gains(recs).iloc[0]
+    assert (row["loops"], row["seeds"], row["episodes"]) == ("Detected", "0 / 1", 3)
+    # per seed on a, b, c: +1 / 3 (a) and +2 / 3 (a, c); their mean
+    assert row["dSR per seed"] == "+33.3 / +66.7"
+    assert row["dSR"] == pytest.approx(50.0)
+    # SPL: 1.0 with loops (p = d0), 0.5 without (p = 2 d0), on successes only
+    with_loops, without = (1.0 + 0.5 + 0.5) / 3, (0.0 + 0.25 + 0.0) / 3
+    assert row["dSPL-A"] == pytest.approx(100 * (with_loops - without))
+    assert row["dSR_low"] < row["dSR"] < row["dSR_high"]
+    # the same as the per-seed gains of loop_gains, averaged, on the same episodes
+    paired = [r for r in recs if r["episode"] != "d" and r["seed"] < 2]
+    per_seed = loop_gains(paired)
+    assert row["dSR"] == pytest.approx(per_seed["dSR"].mean())
+    short = seed_gains(recs, shortcut_only=True).iloc[0]
+    assert short["episodes"] == 1 and short["dSR"] == pytest.approx(100.0)
+    assert seed_gains([r for r in recs if r["seed"] == 0]).empty
+    write_nav_tables(recs, tmp_path, "test")
+    row_text = "| Detected | classical | noisy | visual | False | 0 / 1 | 3 | +33.3 / +66.7 | +50.0"
+    assert row_text in (tmp_path / "nav.md").read_text()
 
 
 def test_seed_zero_keeps_its_draws_and_other_seeds_draw_anew():

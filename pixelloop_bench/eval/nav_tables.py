@@ -189,6 +189,58 @@ def seed_spread(records: Iterable[dict]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def seed_gains(records: Iterable[dict], shortcut_only: bool = False) -> pd.DataFrame:
+    """Per configuration with loops run with several seeds, against the same configuration
+    without loops: SR and SPL-A gained, each episode's outcome averaged over the seeds both
+    ran, with paired bootstrap 95 % intervals over the episodes every one of them ran (the
+    interval covers the choice of episodes; the seeds average out part of the noise)."""
+    df = _frame(records, shortcut_only)
+    if df.empty:
+        return pd.DataFrame()
+    same = [g for g in GROUP if g not in ("loop_source", "seed")]
+    rows = []
+    for key, group in df.groupby(same, sort=False):
+        runs = {
+            src: (
+                g.pivot_table(index="episode", columns="seed", values="success"),
+                g.pivot_table(index="episode", columns="seed", values="spl"),
+            )
+            for src, g in group.groupby("loop_source", sort=False)
+        }
+        if "none" not in runs:
+            continue
+        base_sr, base_spl = runs["none"]
+        for src, (sr, spl) in runs.items():
+            seeds = sorted(set(sr.columns) & set(base_sr.columns))
+            if src == "none" or len(seeds) < 2:
+                continue
+            both = pd.concat([sr[seeds], base_sr[seeds]], axis=1, join="inner").dropna()
+            if both.empty:
+                continue
+            common = both.index
+            opts = {**dict(zip(same, key, strict=True)), "loop_source": src}
+            row = {
+                **_configuration(opts),
+                "seeds": " / ".join(str(s) for s in seeds),
+                "episodes": len(common),
+            }
+            per_seed = (
+                100.0
+                * (
+                    sr.loc[common, seeds].astype(float) - base_sr.loc[common, seeds].astype(float)
+                ).mean()
+            )
+            row["dSR per seed"] = " / ".join(f"{v:+.1f}" for v in per_seed)
+            for name, with_l, without in (("SR", sr, base_sr), ("SPL-A", spl, base_spl)):
+                mean, low, high = paired_difference(
+                    100.0 * with_l.loc[common, seeds].astype(float).mean(axis=1).to_numpy(),
+                    100.0 * without.loc[common, seeds].astype(float).mean(axis=1).to_numpy(),
+                )
+                row.update({f"d{name}": mean, f"d{name}_low": low, f"d{name}_high": high})
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
 def _ground_truth_matcher(name: str) -> bool:
     from pixelloop_bench.perception.registry import matcher_uses_ground_truth
 
@@ -273,6 +325,16 @@ def _seed_block(records: list[dict]) -> list[str]:
         "others.",
         "",
         _markdown(spread),
+        "Loops against no loops over the seeds both ran: each episode's success and SPL "
+        "averaged over the seeds, their difference averaged over the episodes, with paired "
+        "bootstrap 95 % intervals over episodes (10,000 resamples).",
+        "",
+        "All episodes:",
+        "",
+        _markdown(seed_gains(records)),
+        "Shortcut episodes:",
+        "",
+        _markdown(seed_gains(records, shortcut_only=True)),
     ]
 
 
