@@ -212,15 +212,17 @@ def test_seed_zero_keeps_its_draws_and_other_seeds_draw_anew():
 
 
 def test_nav_table_marks_every_use_of_ground_truth():
-    """A gt matcher or oracle localization used ground truth, whatever the record's flag."""
-    recs = [_record("a", "PixelLoop", "none", True, 4.0, 5.0, 0.2, False) for _ in range(3)]
-    recs[1]["matcher"], recs[2]["localization"] = "gt", "oracle"
+    """A gt matcher, oracle localization or the rendered depth used ground truth, whatever
+    the record's flag."""
+    recs = [_record("a", "PixelLoop", "none", True, 4.0, 5.0, 0.2, False) for _ in range(4)]
+    recs[1]["matcher"], recs[2]["localization"], recs[3]["depth"] = "gt", "oracle", "gt"
     table = nav_table(recs)
-    by = {(r.matcher, r.localization): r.privileged for r in table.itertuples()}
+    by = {(r.matcher, r.depth, r.localization): r.privileged for r in table.itertuples()}
     assert by == {
-        ("classical", "visual"): False,
-        ("gt", "visual"): True,
-        ("classical", "oracle"): True,
+        ("classical", "noisy", "visual"): False,
+        ("gt", "noisy", "visual"): True,
+        ("classical", "noisy", "oracle"): True,
+        ("classical", "gt", "visual"): True,
     }
 
 

@@ -60,8 +60,9 @@ def _in_order(df: pd.DataFrame) -> pd.DataFrame:
 
 def _frame(records: Iterable[dict], shortcut_only: bool) -> pd.DataFrame:
     """The records as a table, with every use of ground truth flagged as `privileged`: the
-    privileged option, oracle localization, or a ground-truth matcher (which sees the live
-    pose and rendered depth); records from before seeds existed ran seed 0."""
+    privileged option, oracle localization, a ground-truth matcher (which sees the live
+    pose and rendered depth) or the rendered depth as the sensor's (depth model `gt`);
+    records from before seeds existed ran seed 0."""
     df = _in_order(pd.DataFrame(list(records)))
     if df.empty:
         return df
@@ -70,6 +71,7 @@ def _frame(records: Iterable[dict], shortcut_only: bool) -> pd.DataFrame:
     df["privileged"] = (
         df["privileged"].astype(bool)
         | (df["localization"] == "oracle")
+        | (df["depth"] == "gt")
         | df["matcher"].map(_ground_truth_matcher)
     )
     return df
