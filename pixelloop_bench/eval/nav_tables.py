@@ -6,7 +6,7 @@ reference block."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import pandas as pd
@@ -331,12 +331,19 @@ def _seed_block(records: list[dict]) -> list[str]:
         "averaged over the seeds, their difference averaged over the episodes, with paired "
         "bootstrap 95 % intervals over episodes (10,000 resamples).",
         "",
+        *_all_and_shortcut(seed_gains, records),
+    ]
+
+
+def _all_and_shortcut(table: Callable[..., pd.DataFrame], records: list[dict]) -> list[str]:
+    """A table over all episodes, then over the shortcut episodes, as nav.md lines."""
+    return [
         "All episodes:",
         "",
-        _markdown(seed_gains(records)),
+        _markdown(table(records)),
         "Shortcut episodes:",
         "",
-        _markdown(seed_gains(records, shortcut_only=True)),
+        _markdown(table(records, shortcut_only=True)),
     ]
 
 
@@ -383,12 +390,7 @@ def write_nav_tables(records: list[dict], out_dir: str | Path, title: str) -> pd
         "in the tables above: the Wilson score interval. Both intervals cover the choice of "
         "episodes, not sensor noise.",
         "",
-        "All episodes:",
-        "",
-        _markdown(loop_gains(records)),
-        "Shortcut episodes:",
-        "",
-        _markdown(loop_gains(records, shortcut_only=True)),
+        *_all_and_shortcut(loop_gains, records),
         *_seed_block(records),
         "## Speed (one worker process per core; all stages of every step)",
         "",
