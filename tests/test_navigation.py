@@ -13,13 +13,8 @@ import pytest
 
 from pixelloop_bench.agents.pixelloop import reference_score
 from pixelloop_bench.agents.registry import load_agent_spec
-from pixelloop_bench.eval.nav_tables import (
-    loop_gains,
-    nav_table,
-    seed_gains,
-    seed_spread,
-    write_nav_tables,
-)
+from pixelloop_bench.eval.nav_report import write_nav_tables
+from pixelloop_bench.eval.nav_tables import loop_gains, nav_table, seed_gains, seed_spread
 from pixelloop_bench.eval.runner import SensorDepth, draw_name
 from pixelloop_bench.paths import repo_root
 

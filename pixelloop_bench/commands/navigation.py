@@ -177,7 +177,7 @@ def _one_episode_args(p: argparse.ArgumentParser, protocol: str, example: str, l
 
 def cmd_tables(args: argparse.Namespace) -> int:
     """Rewrite a run's navigation tables (nav.md, nav.csv) from its episodes.jsonl."""
-    from pixelloop_bench.eval.nav_tables import records_title, write_nav_tables
+    from pixelloop_bench.eval.nav_report import records_title, write_nav_tables
     from pixelloop_bench.eval.runner import load_records
 
     run = Path(args.run)

@@ -162,7 +162,7 @@ def prepare(protocol: Protocol, specs: list[AgentSpec], scenes: list[str], opts:
 
 def run_eval(opts: EvalOptions) -> Path:
     """The whole benchmark; returns the results folder."""
-    from pixelloop_bench.eval.nav_tables import write_nav_tables
+    from pixelloop_bench.eval.nav_report import write_nav_tables
 
     log = opts.log
     protocol = load_protocol(opts.protocol)
