@@ -10,7 +10,9 @@ with, are candidates: each step verifies the reference and `verify - 1` others t
 step (relocalization: with `relocalize` > 0 the place descriptor `relocalize_with` ranks the
 widened window and its best `relocalize` frames are verified), and after `lost_after` failures
 the search goes global again, once every `global_every` perceptions while lost. A candidate is
-verified when the matcher keeps at least `min_matches`.
+verified when the matcher keeps at least `min_matches`. With `priors` (`agents/pose_priors`)
+and a matcher whose `verify_features` takes a prior pose, each candidate with a prior is also
+matched by projection.
 
 `OracleLocalizer` (an ablation, named in the tables) picks the map frames whose poses are
 nearest the true live pose instead of retrieving them.
@@ -18,6 +20,7 @@ nearest the true live pose instead of retrieving them.
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import dataclass
 
@@ -85,6 +88,9 @@ class VisualLocalizer:
         shared = navmap.shared.setdefault(f"localizer/{id(type(matcher))}/{matcher!r}", {})
         self._features: dict[int, object] = shared.setdefault("features", {})
         self._shared = shared
+        verify = getattr(matcher, "verify_features", None)
+        self._takes_prior = verify is not None and "prior" in inspect.signature(verify).parameters
+        self.priors = None  # with `PosePriors` (and a matcher that takes a prior): guided
         self.reset()
 
     def reset(self) -> None:
@@ -111,7 +117,10 @@ class VisualLocalizer:
         keeps_pose = hasattr(self.matcher, "verify_features")
         for f in (int(f) for f in frames):
             mf, mv = self.map_features(f), self.navmap.view(f)
-            if keeps_pose:
+            prior = self.priors.prior(f) if self.priors is not None and self._takes_prior else None
+            if prior is not None:
+                m, pose = self.matcher.verify_features(features, mf, view, mv, prior=prior)
+            elif keeps_pose:
                 m, pose = self.matcher.verify_features(features, mf, view, mv)
             else:
                 m, pose = self.matcher.match_features(features, mf, view, mv), None

@@ -21,6 +21,13 @@ is fitted to the goal frame and the robot drives to the goal point that frame sh
 in its odometry frame (`agents/goal_homing.py`): near the goal the camera no longer sees the
 floor it should drive to, and the map's costs there are coarse.
 
+With `pose_prior`, each verified candidate's relative pose is kept and carried by wheel
+odometry (`agents/pose_priors.py`): the next perceptions match the live image to those map
+frames (and their neighbours, through the map run's odometry) by projection as well
+(`perception/guided_matching.py`), and with `pose_prior: {carry: N}` a perception that
+verifies no frame stands on a kept pose up to N perceptions old (dead reckoning; counted as
+lost and as `carried`).
+
 Perception runs every `perceive_every` steps; in between the controller's floor memory,
 carried by wheel odometry, keeps the costs it last saw. The reference is the verified
 candidate with the lowest median of its lowest 15 % matched costs (the authors' rule).
@@ -48,6 +55,12 @@ from pixelloop_bench.agents.localization import (
     prepare_place_descriptors,
 )
 from pixelloop_bench.agents.look_around import LookAround, cost_rise
+from pixelloop_bench.agents.pose_priors import (
+    PosePriors,
+    carried_candidates,
+    carried_matches,
+    pose_matcher,
+)
 from pixelloop_bench.agents.route_reversal import MapOdometry, RouteReversal
 from pixelloop_bench.protocol.schema import Episode
 from pixelloop_bench.topo.plan import query_costmap
@@ -71,6 +84,7 @@ class PixelLoopAgent:
         perceive_every: int = 2,
         reference_share: float = 0.15,
         densify_reference: bool = True,
+        densify_by_pose: bool = False,
         live_matcher: dict | None = None,
         localizer: dict | None = None,
         controller: dict | None = None,
@@ -78,12 +92,14 @@ class PixelLoopAgent:
         look_around: bool | dict = False,
         reverse: bool | dict = False,
         home: bool | dict = False,
+        pose_prior: bool | dict = False,
     ) -> None:
         if perceive_every < 1:
             raise ValueError(f"perceive_every must be >= 1, got {perceive_every}")
         self.perceive_every = int(perceive_every)
         self.reference_share = float(reference_share)
         self.densify_reference = bool(densify_reference)
+        self.densify_by_pose = bool(densify_by_pose)
         self.live_matcher = dict(live_matcher or {})
         self.localizer_config = LocalizerConfig(**(localizer or {}))
         self.driver = CostmapDriver(**(controller or {}))
@@ -91,6 +107,7 @@ class PixelLoopAgent:
         self.look = optional_part(LookAround, look_around)
         self.reversal = optional_part(RouteReversal, reverse)
         self.homing = optional_part(GoalHoming, home)
+        self.priors = optional_part(PosePriors, pose_prior)
         self.debug: dict = {}
         self.timings: dict[str, float] = {}
 
@@ -119,8 +136,11 @@ class PixelLoopAgent:
             self.look.reset()
         if self.reversal is not None:
             self.reversal.reset()
-        if self.reversal is not None or self.homing is not None:
+        if self.reversal is not None or self.homing is not None or self.priors is not None:
             self._odometry = MapOdometry(navmap)
+        if self.priors is not None:
+            self.priors.reset(self._odometry)
+            self.localizer.priors = self.priors
         self._goal_point = None
         if self.homing is not None:
             self.homing.reset()
@@ -144,6 +164,7 @@ class PixelLoopAgent:
             "recoveries": 0,  # stuck-rule turns
             "goal_fixes": 0,  # goal homing: estimates of the goal point, and those dropped
             "goal_drops": 0,
+            "carried": 0,  # perceptions that stood on a carried pose (counted lost too)
         }
 
     def goal_plan(self, episode: Episode):
@@ -180,20 +201,33 @@ class PixelLoopAgent:
         looking = self.look is not None and self.look.active
         looking |= self.reversal is not None and self.reversal.look_back() == 0.0
         candidates = self.localizer.localize(view, features, search_globally=looking)
+        carried = False
+        if self.priors is not None:
+            self.priors.observe(candidates)
+            if not candidates:
+                candidates = []
+                if self._one_camera(view):
+                    min_matches = self.localizer_config.min_matches
+                    candidates = carried_candidates(self.priors, view, self.navmap, min_matches)
+                carried = bool(candidates)
         chosen = self.choose_reference(candidates)
         t2 = time.perf_counter()
         self.timings["features"] += t1 - t0
         self.timings["localize"] += t2 - t1
         self.counts["perceived"] += 1
-        if chosen is None:
+        if chosen is None or carried:
             self.counts["lost"] += 1
-            self.debug.update(reference=None, candidates=[], score=float("inf"))
+        if chosen is None:
+            self.debug.update(reference=None, candidates=[], score=float("inf"), carried=False)
             return np.full(depth.shape, np.inf, np.float32)
+        self.counts["carried"] += carried
         ref, vals, score = chosen
         verified = len(ref.matches)  # the sparse, verified matches (before densification)
-        if self.densify_reference and self._dense_matcher is not self.matcher:
+        if self.densify_reference and self._dense_matcher is not self.matcher and not carried:
             mf, mv = self.localizer.map_features(ref.frame), self.navmap.view(ref.frame)
-            if ref.pose is not None and hasattr(self._dense_matcher, "densify_verified"):
+            if self.densify_by_pose and ref.pose is not None and self._one_camera(view):
+                dense = carried_matches(view, mv, ref.pose, pose_matcher(self.navmap))
+            elif ref.pose is not None and hasattr(self._dense_matcher, "densify_verified"):
                 dense = self._dense_matcher.densify_verified(
                     ref.matches, ref.pose, features, mf, view, mv
                 )
@@ -216,8 +250,12 @@ class PixelLoopAgent:
             matches=len(ref.matches),
             verified_matches=verified,
             score=score,
+            carried=carried,
         )
         return costmap
+
+    def _one_camera(self, view) -> bool:
+        return view.intrinsics == self.navmap.run.intrinsics  # pose fits assume one camera
 
     def drive_back(self) -> bool:
         """Start driving back along the route if the map frames behind the first reference
@@ -313,9 +351,11 @@ class PixelLoopAgent:
             self.reversal.move(odometry)
         if self.homing is not None:
             self.homing.move(odometry)
+        if self.priors is not None:
+            self.priors.move(odometry)
         if perceive:
             costmap = self.perceive(observation["rgb"], depth)
-            if self.debug["reference"] is not None:
+            if self.debug["reference"] is not None and not self.debug["carried"]:
                 if self.backtrack is not None:
                     self.backtrack.localized(self.debug["verified_matches"])
                 if self.reversal is not None:

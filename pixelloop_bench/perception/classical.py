@@ -14,10 +14,11 @@ moves on a plane), which holds at the low inlier ratios of wide baselines; the s
 follows. "essential" needs no depth (MAGSAC on the essential
 matrix) but only checks the epipolar line; "none" keeps every descriptor match.
 
-Densification: textured pixels of a with sensor depth, away from depth holes, are predicted
-in b from the pose and their depth and tracked there by Lucas-Kanade starting at the
-prediction; a track is kept when it returns to its start (forward-backward), lands within
-`flow_geo_px` of the prediction and b's sensor depth there agrees with the predicted depth.
+Densification (`flow_densify`): textured pixels of a with sensor depth are predicted in b from
+the pose and their depth and tracked there by Lucas-Kanade.
+
+With a prior pose (`verify_features(..., prior=)`), keypoints of a with depth are also matched
+among b's keypoints near where the prior puts them (`guided_matching`).
 
 Confidence: a keypoint match gets the ratio-test margin 1 - d1/d2 (d1, d2 the descriptor
 distances to the nearest and second-nearest neighbour in b): near 0 for a match that only just
@@ -36,10 +37,12 @@ import numpy as np
 from pixelloop_bench.perception.descriptor_matching import (
     nearest_matches,
     root_sift,
+    similarities,
     unpack_bits,
 )
+from pixelloop_bench.perception.flow_densify import flow_matches
+from pixelloop_bench.perception.guided_matching import guided_matches, predicted_pixels
 from pixelloop_bench.perception.pixel_geometry import (
-    MIN_Z,
     inside,
     lift,
     reprojection_error,
@@ -74,6 +77,11 @@ class ClassicalParams:
     # also each keypoint's second-nearest neighbour (confidence 0): at wide baselines the
     # right match is often second; only the geometric check can tell
     second: bool = _later(False)
+    # with a prior pose (`verify_features(..., prior=)`), also match each keypoint of a with
+    # depth among b's keypoints within `guided_px` of where the prior puts it
+    # (`guided_matching`), ratio test `guided_ratio` among those
+    guided_px: float = _later(8.0)
+    guided_ratio: float = _later(0.85)
     geometry: str = "pnp"  # "pnp" (needs sensor depth), "planar", "essential" or "none"
     pnp_ransac: str = "usac"  # "usac" (PROSAC + MAGSAC), or plain RANSAC: "epnp", "ap3p"
     ransac_iters: int = 300
@@ -120,7 +128,10 @@ class ClassicalParams:
             raise ValueError("need planar_stages >= 2 each and planar_enough >= 0")
         if self.upscale < 1.0:
             raise ValueError(f"upscale must be >= 1, got {self.upscale}")
-        for name in ("ransac_px", "reproj_px", "fb_px", "flow_geo_px", "occlusion_rel"):
+        if not 0.0 < self.guided_ratio <= 1.0:
+            raise ValueError(f"guided_ratio must be in (0, 1], got {self.guided_ratio}")
+        names = ("ransac_px", "reproj_px", "fb_px", "flow_geo_px", "occlusion_rel", "guided_px")
+        for name in names:
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
         for name in (
@@ -222,12 +233,18 @@ class ClassicalMatcher:
         return _unique_of(parts, a.intrinsics.width)
 
     def verify_features(
-        self, fa: ViewFeatures, fb: ViewFeatures, a: View, b: View
+        self,
+        fa: ViewFeatures,
+        fb: ViewFeatures,
+        a: View,
+        b: View,
+        prior: RelativePose | None = None,
     ) -> tuple[Matches, RelativePose | None]:
         """The verified keypoint matches (no densification) and the relative pose that
         verified them, so that a chosen pair can be densified later without matching it
-        again (`densify_verified`)."""
-        verified = self._verified_parts(fa, fb, a, b)
+        again (`densify_verified`). With a `prior` pose of b from a, the keypoint matches
+        found where it predicts (`guided_matching`) are verified too."""
+        verified = self._verified_parts(fa, fb, a, b, prior)
         if verified is None:
             return Matches.empty(), None
         return _unique(*verified[:3], a.intrinsics.width), verified[3]
@@ -249,18 +266,28 @@ class ClassicalMatcher:
         sparse_part = (sparse.pixels_a, sparse.pixels_b, sparse.confidence)
         return _unique_of([sparse_part, self._densify(fa, fb, a, b, pose)], a.intrinsics.width)
 
+    def _densify(
+        self, fa: ViewFeatures, fb: ViewFeatures, a: View, b: View, pose: RelativePose
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return flow_matches(fa.grey, fb.grey, fa.texture, a, b, pose.R, pose.t, self.params)
+
     def _densifies(self, pose: RelativePose | None) -> bool:
         p = self.params
         return p.densify and pose is not None and pose.inliers >= p.densify_min_inliers
 
     def _verified_parts(
-        self, fa: ViewFeatures, fb: ViewFeatures, a: View, b: View
+        self,
+        fa: ViewFeatures,
+        fb: ViewFeatures,
+        a: View,
+        b: View,
+        prior: RelativePose | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, RelativePose | None] | None:
         """Verified keypoint matches (pixels a, pixels b, confidence) and their pose (None
         when the geometry check has none), or None when fewer than `min_inliers` survive."""
+        ia, ib, conf = self._candidate_matches(fa, fb, a, prior)
         p = self.params
         intr = a.intrinsics
-        ia, ib, conf = nearest_matches(fa.descriptors, fb.descriptors, p.ratio, p.mutual, p.second)
         xa, xb = fa.keypoints[ia], fb.keypoints[ib]
         # output pixels are integers: move pixel b by a's rounding (locally a translation)
         ra = np.round(xa)
@@ -282,6 +309,34 @@ class ClassicalMatcher:
         if keep.sum() < p.min_inliers:
             return None
         return ra[keep].astype(np.int32), rb[keep].astype(np.int32), conf[keep], pose
+
+    def _candidate_matches(
+        self, fa: ViewFeatures, fb: ViewFeatures, a: View, prior: RelativePose | None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Descriptor matches to verify (indices into a and b, confidence): nearest
+        neighbours, and with a prior pose those found where it predicts (each pair once, at
+        its higher confidence)."""
+        p = self.params
+        if len(fa.descriptors) < 2 or len(fb.descriptors) < 2:
+            return nearest_matches(fa.descriptors, fb.descriptors, p.ratio, p.mutual)
+        sim, unit = similarities(fa.descriptors, fb.descriptors)
+        guided = None
+        if prior is not None:
+            rows, uv = predicted_pixels(fa.keypoints, a.depth, prior.R, prior.t, a.intrinsics)
+            ceiling = np.sqrt(2.0) if unit else float(fa.descriptors.shape[1])
+            guided = guided_matches(
+                sim, rows, uv, fb.keypoints, p.guided_px, p.guided_ratio, unit, ceiling
+            )
+        found = nearest_matches(
+            fa.descriptors, fb.descriptors, p.ratio, p.mutual, p.second, sim=sim
+        )
+        if guided is None or len(guided[0]) == 0:
+            return found
+        ia, ib, conf = (np.concatenate(x) for x in zip(found, guided, strict=True))
+        order = np.argsort(-conf, kind="stable")
+        _, first = np.unique(ia[order] * len(fb.descriptors) + ib[order], return_index=True)
+        keep = order[np.sort(first)]
+        return ia[keep], ib[keep], conf[keep]
 
     def _verify_pnp(
         self,
@@ -384,51 +439,6 @@ class ClassicalMatcher:
         R, t, _ = found  # noqa: N806
         inl = np.flatnonzero(reprojection_error(obj, R, t, img, intr) <= p.ransac_px)
         return True, cv2.Rodrigues(R)[0], t.reshape(3, 1), inl
-
-    def _densify(
-        self, fa: ViewFeatures, fb: ViewFeatures, a: View, b: View, pose: RelativePose
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Matches for textured pixels of a, tracked into b from their predicted positions."""
-        p = self.params
-        intr = a.intrinsics
-        # away from depth holes: those are edges, where the prediction is unreliable
-        solid = cv2.erode(np.isfinite(a.depth).astype(np.uint8), np.ones((3, 3), np.uint8))
-        cand = np.zeros(solid.shape, bool)
-        cand[:: p.densify_stride, :: p.densify_stride] = True
-        cand &= (solid > 0) & (fa.texture >= p.densify_min_eig)
-        vs, us = np.nonzero(cand)
-        if len(us) > p.densify_max_points:
-            best = np.argsort(-fa.texture[vs, us], kind="stable")[: p.densify_max_points]
-            vs, us = vs[best], us[best]
-        pa = np.stack([us, vs], axis=1).astype(np.float64)
-        q = lift(pa, a.depth[vs, us].astype(np.float64), intr) @ pose.R.T + pose.t
-        zpred = q[:, 2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            pred = np.stack([intr.fx * q[:, 0] / zpred, intr.fy * q[:, 1] / zpred], 1)
-        pred += (intr.cx, intr.cy)
-        m = (zpred > MIN_Z) & inside(pred, intr, margin=1.0)
-        pa, pred, zpred = pa[m], pred[m], zpred[m]
-        if len(pa) == 0:
-            return np.zeros((0, 2), np.int32), np.zeros((0, 2), np.int32), np.zeros(0, np.float32)
-        lk = {
-            "winSize": (p.lk_window, p.lk_window),
-            "maxLevel": p.lk_levels,
-            "criteria": (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, p.lk_iters, 0.01),
-            "flags": cv2.OPTFLOW_USE_INITIAL_FLOW,
-        }
-        p0 = pa.astype(np.float32).reshape(-1, 1, 2)
-        p1, st1, _ = cv2.calcOpticalFlowPyrLK(fa.grey, fb.grey, p0, pred.astype(np.float32), **lk)
-        back, st2, _ = cv2.calcOpticalFlowPyrLK(fb.grey, fa.grey, p1, p0.copy(), **lk)
-        fb_err = np.linalg.norm(back.reshape(-1, 2) - pa, axis=1)
-        rb = np.round(p1.reshape(-1, 2).astype(np.float64))
-        geo_err = np.linalg.norm(rb - pred, axis=1)
-        good = (st1.ravel() == 1) & (st2.ravel() == 1) & inside(rb, intr)
-        good &= (fb_err <= p.fb_px) & (geo_err <= p.flow_geo_px)
-        zb = sample_depth(b.depth, np.where(good[:, None], rb, 0.0))
-        good &= np.abs(zb - zpred) <= p.occlusion_rel * zpred  # nan (no depth in b): False
-        e = np.maximum(fb_err / p.fb_px, geo_err / p.flow_geo_px)
-        conf = p.densify_confidence * np.clip(1.0 - e, 0.0, 1.0)
-        return pa[good].astype(np.int32), rb[good].astype(np.int32), conf[good].astype(np.float32)
 
 
 def _verify_essential(xa: np.ndarray, xb: np.ndarray, intr: Intrinsics, px: float) -> np.ndarray:

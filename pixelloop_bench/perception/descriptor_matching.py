@@ -19,18 +19,34 @@ def unpack_bits(desc: np.ndarray) -> np.ndarray:
     return np.unpackbits(desc, axis=1).astype(np.float32)
 
 
+def similarities(da: np.ndarray, db: np.ndarray) -> tuple[np.ndarray, bool]:
+    """(Na, Nb) similarities that fall as the descriptor distance grows, and whether the
+    descriptors are unit RootSIFT vectors (squared distance = 2 - 2 sim) rather than 0/1 bits
+    (sim = minus the Hamming distance)."""
+    sim = da @ db.T
+    unit = da.shape[1] == 128
+    if not unit:
+        sim = 2.0 * sim - da.sum(1)[:, None] - db.sum(1)[None]
+    return sim, unit
+
+
 def nearest_matches(
-    da: np.ndarray, db: np.ndarray, ratio: float, mutual: bool, second: bool = False
+    da: np.ndarray,
+    db: np.ndarray,
+    ratio: float,
+    mutual: bool,
+    second: bool = False,
+    sim: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Nearest neighbours a -> b that pass the ratio test (and the mutual check): indices into
     a and b, and the ratio-test margin 1 - d1/d2; with `second`, then every keypoint's
-    second-nearest neighbour, at confidence 0."""
+    second-nearest neighbour, at confidence 0. `sim`: `similarities(da, db)` if computed
+    already (it is overwritten)."""
     if len(da) < 2 or len(db) < 2:
         return np.zeros(0, int), np.zeros(0, int), np.zeros(0, np.float32)
-    sim = da @ db.T  # a similarity that falls as the descriptor distance grows
-    unit = da.shape[1] == 128  # unit RootSIFT vectors: squared distance = 2 - 2 cos
-    if not unit:  # 0/1 bits: minus the Hamming distance
-        sim = 2.0 * sim - da.sum(1)[:, None] - db.sum(1)[None]
+    unit = da.shape[1] == 128
+    if sim is None:
+        sim = similarities(da, db)[0]
     rows = np.arange(len(da))
     nn = np.argmax(sim, axis=1)
     s1 = sim[rows, nn]
