@@ -9,8 +9,11 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
+from pixelloop_bench.agents.live_matchers import live_matchers
 from pixelloop_bench.agents.localization import LocalizerConfig, VisualLocalizer
+from pixelloop_bench.perception.classical import ClassicalMatcher
 
 N_FRAMES = 100
 
@@ -135,3 +138,18 @@ def test_relocalization_and_global_search_rank_by_their_own_place_descriptors():
     assert sorted(localize(loc, matcher)) == [79, 80, 81]  # first step: global, dense-vlad
     loc.reference = 40  # nothing verified: the window 36..44 is searched next
     assert sorted(localize(loc, matcher)) == [42, 43, 44]  # relocalizing: coarse-dense-vlad
+
+
+def test_the_live_matcher_may_differ_from_the_maps():
+    """`live_matcher: {backend: ...}`: a map of ground-truth matches navigated with the
+    classical live matcher (its settings applied); the other way round is refused."""
+    gt_map = SimpleNamespace(matcher_name="gt", ground_truth=True, shared={})
+    sparse, dense = live_matchers(gt_map, {"backend": "classical", "max_features": 500})
+    assert isinstance(sparse, ClassicalMatcher) and isinstance(dense, ClassicalMatcher)
+    assert sparse.params.max_features == 500 and not sparse.params.densify
+    assert dense.params.densify
+    same, _ = live_matchers(gt_map, {"max_features": 500})
+    assert not isinstance(same, ClassicalMatcher)  # the map's own kind: gt
+    classical_map = SimpleNamespace(matcher_name="classical", ground_truth=False, shared={})
+    with pytest.raises(ValueError, match="ground-truth matcher"):
+        live_matchers(classical_map, {"backend": "gt"})

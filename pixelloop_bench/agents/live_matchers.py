@@ -1,17 +1,19 @@
 """The live image as the map agents match it: its matchers, built from the map's matcher kind
-and the agent's `live_matcher` settings once per scene (kept in `navmap.shared`), and its
-`View` (with the true pose and rendered depth only for a ground-truth matcher)."""
+(or the kind `live_matcher: {backend: ...}` names: a diagnostic that matches the live image
+differently from how the map was built) and the agent's `live_matcher` settings once per
+scene (kept in `navmap.shared`), and its `View` (with the true pose and rendered depth only
+for a map of a ground-truth matcher)."""
 
 from __future__ import annotations
 
 from dataclasses import fields
 
 
-def matcher_settings(navmap) -> set[str]:
-    """Setting names of the map's matcher kind (to know, e.g., whether it can densify)."""
+def matcher_settings(name: str) -> set[str]:
+    """Setting names of a matcher kind (to know, e.g., whether it can densify)."""
     from pixelloop_bench.perception.registry import get_matcher
 
-    params = getattr(get_matcher(navmap.matcher_name), "params", None)
+    params = getattr(get_matcher(name), "params", None)
     try:
         return {f.name for f in fields(params)}
     except TypeError:
@@ -21,18 +23,25 @@ def matcher_settings(navmap) -> set[str]:
 def live_matchers(navmap, settings: dict) -> tuple[object, object]:
     """(sparse, dense) two-stage matchers: candidates are verified with sparse matches, the
     chosen reference may be matched again with densification (when the kind has it). Only
-    the settings the map's matcher kind has apply (e.g. the classical `max_features`)."""
-    from pixelloop_bench.perception.registry import get_matcher
+    the settings the matcher kind has apply (e.g. the classical `max_features`); the kind is
+    the map's unless `backend` names another."""
+    from pixelloop_bench.perception.registry import get_matcher, matcher_uses_ground_truth
     from pixelloop_bench.perception.stages import two_stage
 
-    known = matcher_settings(navmap)
+    name = settings.get("backend", navmap.matcher_name)
+    if matcher_uses_ground_truth(name) and not navmap.ground_truth:
+        raise ValueError(
+            f"live_matcher backend {name!r} needs the true poses and rendered depth, which only "
+            f"a map of a ground-truth matcher provides (this map's: {navmap.matcher_name!r})"
+        )
+    known = matcher_settings(name)
     params = {k: v for k, v in settings.items() if k in known}
     sparse = {**params, "densify": False} if "densify" in known else params
     out = []
-    for name, p in (("sparse", sparse), ("dense", params)):
-        key = f"live-matcher/{navmap.matcher_name}/{name}/{sorted(p.items())}"
+    for stage, p in (("sparse", sparse), ("dense", params)):
+        key = f"live-matcher/{name}/{stage}/{sorted(p.items())}"
         if key not in navmap.shared:
-            navmap.shared[key] = two_stage(get_matcher(navmap.matcher_name, **p))
+            navmap.shared[key] = two_stage(get_matcher(name, **p))
         out.append(navmap.shared[key])
     return out[0], out[1]
 
