@@ -82,3 +82,18 @@ def test_farthest_point_sampling_matches_reference():
     got = farthest_point_sample(pixels, 40, (intr.cx, intr.cy), intr)
     assert np.array_equal(got, _fps_reference(pixels, 40, (intr.cx, intr.cy)))
     assert len(farthest_point_sample(pixels[:5], 40, (0, 0), intr)) == 5
+
+
+def test_max_baseline_drops_pairs_of_cameras_further_apart(tiny_run):
+    """The reach diagnostic: no matches beyond `max_baseline` metres between the cameras, the
+    same matches within; and the cache description only changes when it is set."""
+    near, far = _views(tiny_run, 5, 6), _views(tiny_run, 5, 8)
+    gap = [np.linalg.norm(a.pose[:3, 3] - b.pose[:3, 3]) for a, b in (near, far)]
+    limit = 0.5 * (gap[0] + gap[1])
+    assert gap[0] < limit < gap[1]
+    limited = GTMatcher(max_baseline=limit)
+    np.testing.assert_array_equal(limited.match(*near).pixels_b, GTMatcher().match(*near).pixels_b)
+    assert len(limited.match(*far)) == 0 < len(GTMatcher().match(*far))
+    assert "max_baseline" not in GTMatcher().params and limited.params["max_baseline"] == limit
+    with pytest.raises(ValueError, match="max_baseline"):
+        GTMatcher(max_baseline=0.0)

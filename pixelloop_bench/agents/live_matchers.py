@@ -10,14 +10,20 @@ from dataclasses import fields
 
 
 def matcher_settings(name: str) -> set[str]:
-    """Setting names of a matcher kind (to know, e.g., whether it can densify)."""
+    """Setting names of a matcher kind (to know, e.g., whether it can densify): the fields of
+    its params dataclass, or else its constructor's keyword arguments."""
+    import inspect
+
     from pixelloop_bench.perception.registry import get_matcher
 
-    params = getattr(get_matcher(name), "params", None)
+    matcher = get_matcher(name)
+    params = getattr(matcher, "params", None)
     try:
         return {f.name for f in fields(params)}
     except TypeError:
-        return set()
+        signature = inspect.signature(type(matcher).__init__).parameters.values()
+        named = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
+        return {q.name for q in signature if q.kind in named and q.name != "self"}
 
 
 def live_matchers(navmap, settings: dict) -> tuple[object, object]:

@@ -45,6 +45,7 @@ class GTMatcher:
         max_reproj: float = 0.5,
         depth_atol: float = 0.01,
         depth_rtol: float = 0.01,
+        max_baseline: float | None = None,
     ) -> None:
         if not density > 0:
             raise ValueError(f"density must be > 0, got {density!r}")
@@ -58,6 +59,11 @@ class GTMatcher:
         self.max_reproj = float(max_reproj)
         self.depth_atol = float(depth_atol)
         self.depth_rtol = float(depth_rtol)
+        # a diagnostic: no matches between cameras further apart than this (metres), to
+        # measure what the reach of a matcher is worth
+        if max_baseline is not None and not max_baseline > 0:
+            raise ValueError(f"max_baseline must be > 0 or None, got {max_baseline!r}")
+        self.max_baseline = None if max_baseline is None else float(max_baseline)
 
     @property
     def params(self) -> dict:
@@ -69,6 +75,8 @@ class GTMatcher:
             "max_reproj": self.max_reproj,
             "depth_atol": self.depth_atol,
             "depth_rtol": self.depth_rtol,
+            # only when set: the maps cached before it keep their keys
+            **({} if self.max_baseline is None else {"max_baseline": self.max_baseline}),
         }
 
     def max_matches(self, intr: Intrinsics) -> int:
@@ -81,6 +89,9 @@ class GTMatcher:
                     f"the gt matcher needs View.pose and View.gt_depth, but view {name} "
                     f"({view.frame_id or 'no id'}) has none; build views with ground_truth=True"
                 )
+        if self.max_baseline is not None:
+            if np.linalg.norm(a.pose[:3, 3] - b.pose[:3, 3]) > self.max_baseline:
+                return Matches.empty()
         ia, ib = a.intrinsics, b.intrinsics
         za = a.gt_depth
         ok_a = np.isfinite(za) & (za >= self.min_depth) & (za <= self.max_depth)
