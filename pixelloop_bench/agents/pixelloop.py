@@ -204,11 +204,9 @@ class PixelLoopAgent:
         carried = False
         if self.priors is not None:
             self.priors.observe(candidates)
-            if not candidates:
-                candidates = []
-                if self._one_camera(view):
-                    min_matches = self.localizer_config.min_matches
-                    candidates = carried_candidates(self.priors, view, self.navmap, min_matches)
+            if not candidates and self._one_camera(view):
+                min_matches = self.localizer_config.min_matches
+                candidates = carried_candidates(self.priors, view, self.navmap, min_matches)
                 carried = bool(candidates)
         chosen = self.choose_reference(candidates)
         t2 = time.perf_counter()
