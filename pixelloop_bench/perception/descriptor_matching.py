@@ -30,6 +30,14 @@ def similarities(da: np.ndarray, db: np.ndarray) -> tuple[np.ndarray, bool]:
     return sim, unit
 
 
+def descriptor_distances(sim: np.ndarray, unit: bool) -> np.ndarray:
+    """Descriptor distances from `similarities`: unit vectors' L2 distance, or for 0/1 bits
+    the Hamming distance."""
+    if unit:
+        return np.sqrt(np.maximum(2.0 - 2.0 * sim, 0.0))
+    return -sim
+
+
 def nearest_matches(
     da: np.ndarray,
     db: np.ndarray,
@@ -54,10 +62,7 @@ def nearest_matches(
     sim[rows, nn] = -np.inf
     nn2 = np.argmax(sim, axis=1) if second else None
     s2 = sim[rows, nn2] if second else sim.max(axis=1)
-    if unit:
-        d1, d2 = np.sqrt(np.maximum(2.0 - 2.0 * s1, 0.0)), np.sqrt(np.maximum(2.0 - 2.0 * s2, 0.0))
-    else:
-        d1, d2 = -s1, -s2
+    d1, d2 = descriptor_distances(s1, unit), descriptor_distances(s2, unit)
     r = d1 / np.maximum(d2, 1e-12)
     keep = r < ratio
     if best_in_column is not None:

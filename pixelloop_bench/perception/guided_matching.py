@@ -13,16 +13,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from pixelloop_bench.perception.descriptor_matching import descriptor_distances
 from pixelloop_bench.perception.pixel_geometry import MIN_Z, lift, sample_depth
 from pixelloop_bench.sim.camera import Intrinsics
-
-
-def descriptor_distances(sim: np.ndarray, unit: bool) -> np.ndarray:
-    """Descriptor distances from similarities (`da @ db.T`): unit vectors' L2 distance, or for
-    0/1 bits the similarity `nearest_matches` uses (minus the Hamming distance), negated."""
-    if unit:
-        return np.sqrt(np.maximum(2.0 - 2.0 * sim, 0.0))
-    return -sim
 
 
 def predicted_pixels(
