@@ -97,3 +97,42 @@ def test_max_baseline_drops_pairs_of_cameras_further_apart(tiny_run):
     assert "max_baseline" not in GTMatcher().params and limited.params["max_baseline"] == limit
     with pytest.raises(ValueError, match="max_baseline"):
         GTMatcher(max_baseline=0.0)
+
+
+def _yawed(yaw_deg: float) -> np.ndarray:
+    """A camera-to-world pose looking horizontally at heading `yaw_deg` (camera z forward)."""
+    t = np.radians(yaw_deg)
+    forward = np.array([np.cos(t), np.sin(t), 0.0])
+    down = np.array([0.0, 0.0, -1.0])
+    pose = np.eye(4)
+    pose[:3, 0], pose[:3, 1], pose[:3, 2] = np.cross(down, forward), down, forward
+    return pose
+
+
+def test_viewing_angle_of_turned_cameras():
+    from pixelloop_bench.perception.gt_matcher import viewing_angle
+
+    for a, b, want in [(0, 30, 30), (10, 190, 180), (-170, 170, 20), (45, 45, 0)]:
+        assert viewing_angle(_yawed(a), _yawed(b)) == pytest.approx(want, abs=1e-9)
+
+
+def test_max_turn_drops_pairs_of_cameras_turned_further(tiny_run):
+    """The heading diagnostic: no matches between cameras turned further apart than
+    `max_turn` degrees, the same matches otherwise; the cache description only changes when
+    it is set."""
+    from pixelloop_bench.perception.gt_matcher import viewing_angle
+
+    pairs = [_views(tiny_run, i, i + k) for i in range(0, len(tiny_run) - 4, 3) for k in (2, 4)]
+    pairs = [(a, b) for a, b in pairs if len(GTMatcher().match(a, b))]
+    turned = max(pairs, key=lambda p: viewing_angle(p[0].pose, p[1].pose))
+    straight = min(pairs, key=lambda p: viewing_angle(p[0].pose, p[1].pose))
+    angles = [viewing_angle(a.pose, b.pose) for a, b in (straight, turned)]
+    assert angles[0] + 5 < angles[1]
+    limited = GTMatcher(max_turn=0.5 * (angles[0] + angles[1]))
+    assert len(limited.match(*turned)) == 0
+    np.testing.assert_array_equal(
+        limited.match(*straight).pixels_b, GTMatcher().match(*straight).pixels_b
+    )
+    assert "max_turn" not in GTMatcher().params and "max_turn" in limited.params
+    with pytest.raises(ValueError, match="max_turn"):
+        GTMatcher(max_turn=0.0)

@@ -32,6 +32,12 @@ from pixelloop_bench.sim.camera import Intrinsics, backproject, project
 DEFAULT_DENSITY = 1000 / (320 * 240)  # matches per pixel of view a
 
 
+def viewing_angle(pose_a: np.ndarray, pose_b: np.ndarray) -> float:
+    """Angle in degrees between the optical axes (camera z) of two camera-to-world poses."""
+    a, b = pose_a[:3, 2], pose_b[:3, 2]
+    return math.degrees(math.atan2(float(np.linalg.norm(np.cross(a, b))), float(a @ b)))
+
+
 class GTMatcher:
     """Exact correspondences from View.pose and View.gt_depth (ground-truth backend)."""
 
@@ -46,6 +52,7 @@ class GTMatcher:
         depth_atol: float = 0.01,
         depth_rtol: float = 0.01,
         max_baseline: float | None = None,
+        max_turn: float | None = None,
     ) -> None:
         if not density > 0:
             raise ValueError(f"density must be > 0, got {density!r}")
@@ -64,6 +71,12 @@ class GTMatcher:
         if max_baseline is not None and not max_baseline > 0:
             raise ValueError(f"max_baseline must be > 0 or None, got {max_baseline!r}")
         self.max_baseline = None if max_baseline is None else float(max_baseline)
+        # a diagnostic: no matches between cameras whose viewing directions differ by more
+        # than this (degrees); exact matches between cameras facing each other are something
+        # no image matcher makes
+        if max_turn is not None and not 0 < max_turn <= 180:
+            raise ValueError(f"max_turn must be in (0, 180] degrees or None, got {max_turn!r}")
+        self.max_turn = None if max_turn is None else float(max_turn)
 
     @property
     def params(self) -> dict:
@@ -77,6 +90,7 @@ class GTMatcher:
             "depth_rtol": self.depth_rtol,
             # only when set: the maps cached before it keep their keys
             **({} if self.max_baseline is None else {"max_baseline": self.max_baseline}),
+            **({} if self.max_turn is None else {"max_turn": self.max_turn}),
         }
 
     def max_matches(self, intr: Intrinsics) -> int:
@@ -92,6 +106,8 @@ class GTMatcher:
         if self.max_baseline is not None:
             if np.linalg.norm(a.pose[:3, 3] - b.pose[:3, 3]) > self.max_baseline:
                 return Matches.empty()
+        if self.max_turn is not None and viewing_angle(a.pose, b.pose) > self.max_turn:
+            return Matches.empty()
         ia, ib = a.intrinsics, b.intrinsics
         za = a.gt_depth
         ok_a = np.isfinite(za) & (za >= self.min_depth) & (za <= self.max_depth)
