@@ -6,6 +6,7 @@ import math
 from types import SimpleNamespace
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from pixelloop_bench.eval.diagnosis import PerceptionLog, angle_difference, summarize
@@ -50,6 +51,24 @@ def test_log_keeps_perceptions_only_and_measures_the_reference_error():
     assert list(t["nearest_frame"]) == [1, 1]
     assert t["reference_m"].tolist() == pytest.approx([0.1, 1.0])
     assert t["matches"].tolist() == [100, 9]
+    assert t["reference_ahead_m"].tolist() == pytest.approx([-0.1, 1.0])
+    assert t["reference_rad"].tolist() == pytest.approx([0.0, 0.0])
+
+
+def test_log_measures_where_the_reference_is_and_how_it_is_turned():
+    """A robot at x = 1 looking back (-x): frame 0 is ahead of it looking at it (turned by
+    pi), frame 2 behind it; looking left (+y), frame 2 is beside it, turned by pi / 2."""
+    log = _log(
+        [
+            ((1.0, 0.0, math.pi), _agent(reference=0, matches=50)),
+            ((1.0, 0.0, math.pi), _agent(reference=2, matches=50)),
+            ((1.0, 0.0, math.pi / 2), _agent(reference=2, matches=50)),
+        ]
+    )
+    t = log.table()
+    assert t["reference_ahead_m"].tolist() == pytest.approx([1.0, -1.0, 0.0], abs=1e-12)
+    assert t["reference_rad"].tolist() == pytest.approx([math.pi, math.pi, math.pi / 2])
+    assert summarize(t)["facing_references"] == 2
 
 
 def test_summary_separates_lost_on_and_off_the_route():
@@ -73,7 +92,6 @@ def test_summary_separates_lost_on_and_off_the_route():
 
 
 def test_diagnose_command_writes_one_row_per_perception(cache_dir, tmp_path, capsys):
-    import pandas as pd
 
     from pixelloop_bench.cli import main
     from pixelloop_bench.paths import repo_root
@@ -91,3 +109,46 @@ def test_diagnose_command_writes_one_row_per_perception(cache_dir, tmp_path, cap
     assert localized.mean() > 0.5
     assert (table.loc[localized, "reference_m"] < 3.0).all()  # a tiny scene: never far off
     assert f"perceptions: {len(table)}" in out
+
+
+def test_pooled_shares_of_far_and_facing_references():
+    from pixelloop_bench.eval.diagnosis import pooled
+
+    summaries = pd.DataFrame(
+        {
+            "localized": [30, 10],
+            "wrong_references": [8, 2],
+            "facing_references": [6, 4],
+            "facing_wrong_references": [3, 1],
+        }
+    )
+    line = pooled(summaries)
+    assert line.startswith("2 episodes, 40 localized perceptions")
+    assert "1.5 m from the robot 25.0 %" in line
+    assert "facing it (turned more than 90 degrees) 25.0 %" in line
+    assert line.endswith("of the far ones facing it 40.0 %")
+
+
+def test_diagnose_all_episodes_writes_their_summaries(cache_dir, tmp_path, capsys):
+    import json
+
+    from pixelloop_bench.cli import main
+    from pixelloop_bench.paths import repo_root
+
+    smoke = json.loads((repo_root() / "episodes" / "smoke.json").read_text())
+    keep = ("tiny_ring-g0-s0", "tiny_ring-g1-s0")
+    smoke["episodes"] = [e for e in smoke["episodes"] if e["id"] in keep]
+    protocol = tmp_path / "two.json"
+    protocol.write_text(json.dumps(smoke))
+    out = tmp_path / "out"
+    args = ["--cache-dir", str(cache_dir), "diagnose", "--protocol", str(protocol)]
+    args += ["--episode", "all", "--loops", "gt-covisibility", "--out", str(out)]
+    assert main(args) == 0
+    summaries = pd.read_csv(out / "summary-gt-covisibility.csv")
+    assert summaries["episode"].tolist() == list(keep)
+    for eid, row in summaries.set_index("episode").iterrows():
+        table = pd.read_csv(out / f"{eid}-gt-covisibility.csv")
+        assert row["perceptions"] == len(table)
+        assert row["localized"] == table["reference"].notna().sum()
+    printed = capsys.readouterr().out
+    assert f"2 episodes, {summaries['localized'].sum()} localized perceptions" in printed

@@ -62,15 +62,19 @@ def cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
-def _one_episode(args: argparse.Namespace):
-    """The protocol, the episode `args.episode` and the agent specs (one per loop source)."""
+def _episodes(args: argparse.Namespace):
+    """The protocol, the episodes `args.episode` names (an id, or `all`) and the agent specs
+    (one per loop source)."""
     from pixelloop_bench.eval.pipeline import EvalOptions, agent_specs
     from pixelloop_bench.protocol.schema import load_protocol
 
     protocol = load_protocol(args.protocol)
-    episode = next((e for e in protocol.episodes if e.id == args.episode), None)
-    if episode is None:
-        raise ValueError(f"{args.protocol}: no episode {args.episode!r}")
+    if args.episode == "all":
+        episodes = list(protocol.episodes)
+    else:
+        episodes = [e for e in protocol.episodes if e.id == args.episode]
+        if not episodes:
+            raise ValueError(f"{args.protocol}: no episode {args.episode!r}")
     opts = EvalOptions(
         protocol=args.protocol,
         agents=(args.agent,),
@@ -79,7 +83,15 @@ def _one_episode(args: argparse.Namespace):
         depth=args.depth,
         localization=args.localization,
     )
-    return protocol, episode, agent_specs(opts)
+    return protocol, episodes, agent_specs(opts)
+
+
+def _one_episode(args: argparse.Namespace):
+    """The protocol, the episode `args.episode` and the agent specs (one per loop source)."""
+    protocol, episodes, specs = _episodes(args)
+    if len(episodes) != 1:
+        raise ValueError(f"name one episode of {args.protocol}, not {args.episode!r}")
+    return protocol, episodes[0], specs
 
 
 def cmd_strip(args: argparse.Namespace) -> int:
@@ -103,27 +115,41 @@ def cmd_strip(args: argparse.Namespace) -> int:
 
 
 def cmd_diagnose(args: argparse.Namespace) -> int:
-    """Run one episode per loop source and write a per-perception table: the true pose (read
-    by the observer, never given to the agent) next to the agent's reference and matches."""
-    from pixelloop_bench.eval.diagnosis import PerceptionLog, summarize
+    """Run one episode (or, with `--episode all`, every episode of the protocol) per loop
+    source and write a per-perception table of each: the true pose (read by the observer,
+    never given to the agent) next to the agent's reference and matches; with several
+    episodes also their summaries, one row each (summary-<loops>.csv)."""
+    import pandas as pd
+
+    from pixelloop_bench.eval.diagnosis import PerceptionLog, pooled, summarize
     from pixelloop_bench.eval.runner import EpisodeRunner
     from pixelloop_bench.io import atomic_write_text
 
-    protocol, episode, specs = _one_episode(args)
+    protocol, episodes, specs = _episodes(args)
     for spec in specs:
         runner = EpisodeRunner(spec, protocol, args.cache_dir)
-        runner.open_scene(episode.scene)
-        env = runner.env
-        log = PerceptionLog(lambda env=env: env.pose, runner.run.states)
-        rec = runner(episode, observe=log)
+        rows = []
+        for episode in episodes:
+            runner.open_scene(episode.scene)
+            env = runner.env
+            log = PerceptionLog(lambda env=env: env.pose, runner.run.states)
+            rec = runner(episode, observe=log)
+            table = log.table()
+            path = Path(args.out) / f"{episode.id}-{spec.loop_source}.csv"
+            atomic_write_text(path, table.to_csv(index=False, float_format="%.3f"))
+            verdict = "success" if rec["success"] else f"failure (dT {rec['dT']:.2f} m)"
+            print(f"{episode.id} [{spec.loop_source}]: {verdict}, {rec['steps']} steps; {path}")
+            summary = summarize(table)
+            rows.append({"episode": episode.id, "success": rec["success"], **summary})
+            if len(episodes) == 1:
+                for k, v in summary.items():
+                    print(f"  {k}: {v:.2f}" if isinstance(v, float) else f"  {k}: {v}")
         runner.close()
-        table = log.table()
-        path = Path(args.out) / f"{episode.id}-{spec.loop_source}.csv"
-        atomic_write_text(path, table.to_csv(index=False, float_format="%.3f"))
-        verdict = "success" if rec["success"] else f"failure (dT {rec['dT']:.2f} m)"
-        print(f"{episode.id} [{spec.loop_source}]: {verdict}, {rec['steps']} steps; {path}")
-        for k, v in summarize(table).items():
-            print(f"  {k}: {v:.2f}" if isinstance(v, float) else f"  {k}: {v}")
+        if len(episodes) > 1:
+            summaries = pd.DataFrame(rows)
+            path = Path(args.out) / f"summary-{spec.loop_source}.csv"
+            atomic_write_text(path, summaries.to_csv(index=False, float_format="%.3f"))
+            print(f"[{spec.loop_source}] {pooled(summaries)}; {path}")
     return 0
 
 
@@ -233,9 +259,10 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_strip)
 
     p = sub.add_parser(
-        "diagnose", help="per-perception table of one episode: true pose next to the reference"
+        "diagnose",
+        help="per-perception tables of one episode (or all): true pose next to the reference",
     )
-    _one_episode_args(p, "episodes/validation.json", "val_0-g2-s2", "detected")
+    _one_episode_args(p, "episodes/validation.json", "val_0-g2-s2 (or all)", "detected")
     p.add_argument("--out", default="results/diagnosis")
     p.set_defaults(func=cmd_diagnose)
 

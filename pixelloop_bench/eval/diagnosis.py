@@ -7,6 +7,7 @@ a diagnosis tool, never part of an agent or a result table.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -19,6 +20,7 @@ OFF_ROUTE_M = 0.75  # farther than this from every map pose (or turned > OFF_ROU
 OFF_ROUTE_RAD = 0.6
 WEAK_MATCHES = 12  # references verified by fewer matches are "weak"
 WRONG_M = 1.5  # a reference frame whose pose is farther than this from the robot is "wrong"
+FACING_RAD = math.pi / 2  # a reference turned further than this from the robot "faces" it
 
 
 def angle_difference(a: np.ndarray, b: float) -> np.ndarray:
@@ -29,8 +31,10 @@ def angle_difference(a: np.ndarray, b: float) -> np.ndarray:
 @dataclass
 class PerceptionLog:
     """An `observe` hook for `run_episode`: per perception, the true pose, the nearest map pose
-    (position + 0.5 m per radian of heading), the agent's reference and its distance to the
-    true position, the number of matches, the controller mode and the localizer's window."""
+    (position + 0.5 m per radian of heading), the agent's reference with its distance to the
+    true position, how far ahead of the robot it is (along the robot's heading) and how far
+    its heading is turned from the robot's, the number of matches, the controller mode and
+    the localizer's window."""
 
     pose: Callable[[], tuple[float, float, float]]  # the live robot's true (x, y, yaw)
     map_states: np.ndarray  # (N, 3) x, y, yaw of the map frames
@@ -45,6 +49,7 @@ class PerceptionLog:
         dist = np.hypot(st[:, 0] - x, st[:, 1] - y)
         turn = angle_difference(st[:, 2], yaw)
         near = int(np.argmin(dist + 0.5 * turn))
+        ahead = (st[:, 0] - x) * np.cos(yaw) + (st[:, 1] - y) * np.sin(yaw)
         ref = debug.get("reference")
         localizer = getattr(agent, "localizer", None)
         self.rows.append(
@@ -58,6 +63,8 @@ class PerceptionLog:
                 "nearest_rad": float(turn[near]),
                 "reference": ref,
                 "reference_m": None if ref is None else float(dist[ref]),
+                "reference_ahead_m": None if ref is None else float(ahead[ref]),
+                "reference_rad": None if ref is None else float(turn[ref]),
                 "matches": debug.get("matches") if ref is not None else 0,
                 "mode": debug.get("mode"),
                 "window": getattr(localizer, "window", None),
@@ -80,6 +87,7 @@ def summarize(table: pd.DataFrame) -> dict[str, float]:
     loc = table[table["reference"].notna()]
     off = (table["nearest_m"] > OFF_ROUTE_M) | (table["nearest_rad"] > OFF_ROUTE_RAD)
     weak = loc[loc["matches"] < WEAK_MATCHES]
+    facing = loc["reference_rad"] > FACING_RAD
 
     def median(s: pd.Series) -> float:
         return float(s.median()) if len(s) else float("nan")
@@ -93,7 +101,28 @@ def summarize(table: pd.DataFrame) -> dict[str, float]:
         "off_route": int(off.sum()),
         "reference_m_median": median(loc["reference_m"]),
         "wrong_references": int((loc["reference_m"] > WRONG_M).sum()),
+        "facing_references": int(facing.sum()),
+        "facing_wrong_references": int((facing & (loc["reference_m"] > WRONG_M)).sum()),
         "weak_references": len(weak),
         "weak_reference_m_median": median(weak["reference_m"]),
         "matches_median": median(loc["matches"]),
     }
+
+
+def pooled(summaries: pd.DataFrame) -> str:
+    """One line over the episodes' summaries: how often the references were far from the
+    robot (`WRONG_M`) and how often they faced it (turned more than `FACING_RAD`)."""
+    loc = int(summaries["localized"].sum())
+    far = int(summaries["wrong_references"].sum())
+    facing = int(summaries["facing_references"].sum())
+    both = int(summaries["facing_wrong_references"].sum())
+
+    def share(a: int, b: int) -> str:
+        return f"{100 * a / b:.1f} %" if b else "-"
+
+    return (
+        f"{len(summaries)} episodes, {loc} localized perceptions: references more than "
+        f"{WRONG_M} m from the robot {share(far, loc)}, facing it (turned more than "
+        f"{math.degrees(FACING_RAD):.0f} degrees) {share(facing, loc)}; of the far ones facing "
+        f"it {share(both, far)}"
+    )
