@@ -21,8 +21,14 @@ params:
   # `repeat: 2` checks the view again at the first localization after one ends, up to twice
   # (tuning protocol, detected loops: 34 of 48 against 31, 3 gained and none lost, SPL-A 48.0
   # against 43.8; the 35 episodes that drive back at most once are the same step for step;
-  # validation protocol: 10 of 12 against 11, val_0-g0-s0 lost to a second drive back)
-  reverse: {repeat: 2}
+  # validation protocol: 10 of 12 against 11, val_0-g0-s0 lost to a second drive back).
+  # `passes`: drive back behind whichever view verified at that localization has the
+  # cheapest frames behind it, when it lies on another pass of the route (more than 40
+  # frames from the reference): where the route went through one place twice, the frames
+  # behind the other pass may lead to the goal (tuning protocol, detected loops: 37 of 48
+  # against 35, 2 gained and none lost, SPL-A 54.2 against 49.6; 44 episodes the same step
+  # for step; the reference's own neighbours counted as passes: 36, 3 gained and 2 lost)
+  reverse: {repeat: 2, passes: true}
   # once the reference is cheap (the goal within 3 m by the map's costs), fit the live view
   # to the goal frame (directly, or through the reference and the map run's odometry) and
   # drive to the goal point it shows: near the goal the camera does not see the floor it

@@ -85,6 +85,25 @@ def test_frames_back_go_down_to_the_cheapest_frame_if_it_saves_enough():
     assert reversal.frames_back(0, costs, score=9.0) == []
 
 
+def test_pass_back_takes_the_pass_whose_frames_behind_end_cheapest():
+    """A route through one place twice, at frames 4 and 14: behind 14 the costs only rise,
+    behind 4 they fall to 1 at frame 1. With `passes` the drive back goes behind frame 4."""
+    table = np.array([6.0, 1.0, 3.0, 5.0, 7.0, 7.5, 8.0, 8.5, 9.0, 9.5, 7.9, 8.0, 8.2, 8.4, 9.0])
+
+    def costs(f: int) -> float:
+        return float(table[f])
+
+    one, both = RouteReversal(max_frames=8), RouteReversal(max_frames=8, passes=True)
+    assert one.pass_back([14, 4], costs, score=9.0) == (14, [13, 12, 11, 10])
+    assert both.pass_back([14, 4], costs, score=9.0) == (4, [3, 2, 1])
+    # a pass with nothing cheaper behind it is passed over
+    assert both.pass_back([4, 14], costs, score=9.0) == (4, [3, 2, 1])
+    # the reference's neighbours are the same pass: behind 13 the path would end at frame 5
+    assert both.frames_back(13, table, score=9.0)[-1] == 5
+    assert both.pass_back([14, 13], costs, score=9.0) == (14, [13, 12, 11, 10])
+    assert both.pass_back([11, 4], costs, score=0.5) == (11, [])
+
+
 def test_reversal_drives_through_the_points_by_odometry():
     reversal = RouteReversal(reach=0.1)
     reversal.reset()

@@ -12,9 +12,11 @@ mapping sets the `Backtracker`'s fields).
 With `reverse`, an agent whose first view's costs rise with range (facing away from the goal)
 drives back along the map run, by the map run's visual odometry, when the map frames behind
 are cheaper (`agents/route_reversal.py`); with `reverse: {repeat: N}` the first localization
-after a drive back ends checks again, up to N more times. With `look_around` it first turns a
-full circle and sets off from the best-scoring heading (`agents/look_around.py`), driving back
-only if no view it found is cheaper than the frames behind.
+after a drive back ends checks again, up to N more times, and with `reverse: {passes: true}`
+it drives back behind whichever verified view of another pass of the route has the cheapest
+frames behind it. With `look_around` it first turns a full circle and sets off from the
+best-scoring heading (`agents/look_around.py`), driving back only if no view it found is
+cheaper than the frames behind.
 
 With `home`, once the reference is cheap (the goal is near by the map's costs), the live view
 is fitted to the goal frame and the robot drives to the goal point that frame shows, placed
@@ -148,7 +150,8 @@ class PixelLoopAgent:
                 goal = self.plan.goal
                 depth = navmap.view(goal.frame).depth
                 self._goal_point = goal_point(depth, goal.pixel, navmap.run.intrinsics)
-        self._start = None  # (reference, view, score, pose) at the first localization
+        self._start = None  # (reference, view, score, pose, candidates) at a first localization
+        self._frame_scores: dict[int, float] = {}
         self._first = True  # no localization yet this episode
         self._step = 0
         self.timings = dict.fromkeys(STAGES, 0.0)
@@ -257,22 +260,26 @@ class PixelLoopAgent:
 
     def drive_back(self) -> bool:
         """Start driving back along the route if the map frames behind the first reference
-        are cheaper than every view found (see `agents/route_reversal`)."""
-        reference, view, score, pose = self._start
+        (with `passes`: behind any view verified with it) are cheaper than every view found
+        (see `agents/route_reversal`)."""
+        reference, view, score, pose, passes = self._start
         if view.intrinsics != self.navmap.run.intrinsics:
             return False  # the fits between live and map frames assume one camera
-        lo = max(0, reference - self.reversal.max_frames)
-        costs = np.full(reference, np.inf)
-        for f in range(lo, reference):
-            costs[f] = reference_score(self.plan.costmap(f).ravel(), self.reference_share)
         best = score if self.look is None else min(score, self.look.best_score)
-        frames = self.reversal.frames_back(reference, costs, best)
+        reference, frames = self.reversal.pass_back([reference, *passes], self._frame_score, best)
         if not frames:
             return False
         poses = self._odometry.camera_poses(view, reference, frames)
         self.reversal.start(poses, frames[: len(poses)], at=pose)
         self.counts["reversals"] = self.reversal.reversals
         return self.reversal.active
+
+    def _frame_score(self, f: int) -> float:
+        """The reference score of map frame f's whole costmap (cached for the episode)."""
+        if f not in self._frame_scores:
+            costs = self.plan.costmap(f).ravel()
+            self._frame_scores[f] = reference_score(costs, self.reference_share)
+        return self._frame_scores[f]
 
     def anchor(self) -> None:
         """Facing back while driving back: re-measure the rest of the path from the frame
@@ -324,7 +331,7 @@ class PixelLoopAgent:
         rise = cost_rise(depth, self.ctx.intrinsics, *self._matched)
         if self.reversal is not None:
             start = (self.debug["reference"], self._view, self.debug["score"])
-            self._start = (*start, self.reversal.pose)
+            self._start = (*start, self.reversal.pose, self.debug["candidates"])
         if self.look is not None:
             self.look.decide(rise)
             if not self.look.active:

@@ -15,6 +15,7 @@ reference.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -193,6 +194,10 @@ class RouteReversal:
     # localization checks the view again as the first did, and may drive back again (a drive
     # back ends at the cheapest frame within `max_frames`, which may face away once more)
     repeat: int = 0
+    # drive back behind whichever view verified at that localization has the cheapest frames
+    # behind it, not only behind the reference: where the route passed twice, the frames
+    # behind the other pass may lead to the goal
+    passes: bool = False
     _pose: np.ndarray = field(default_factory=lambda: np.zeros(3), init=False)
     _path: list = field(default_factory=list, init=False)  # (x, y, yaw, frame), next last
     _driven: float = field(default=0.0, init=False)  # metres since the last anchor
@@ -246,6 +251,28 @@ class RouteReversal:
         if frame_costs[cheapest] > score - self.margin:
             return []
         return list(range(reference - 1, cheapest - 1, -1))
+
+    def pass_back(
+        self, passes: list[int], frame_cost: Callable[[int], float], score: float
+    ) -> tuple[int, list[int]]:
+        """The frame of `passes` (the reference first) to drive back behind and the frames
+        back (`frames_back`, from the frames' costs `frame_cost(f)`): with `passes`, the one
+        whose frames back end cheapest (the first of equals) among the reference and the
+        frames of other passes (more than `max_frames` from it along the run: the
+        reference's own neighbours only shift the path by a frame or two), else the
+        reference."""
+        ref = passes[0]
+        others = [p for p in passes[1:] if abs(p - ref) > self.max_frames] if self.passes else []
+        costs = np.full(max([ref, *others]), np.inf)
+        for p in [ref, *others]:
+            for f in range(max(0, p - self.max_frames), p):
+                costs[f] = frame_cost(f)
+        best, best_frames = ref, self.frames_back(ref, costs, score)
+        for p in others:
+            frames = self.frames_back(p, costs, score)
+            if frames and (not best_frames or costs[frames[-1]] < costs[best_frames[-1]]):
+                best, best_frames = p, frames
+        return best, best_frames
 
     def start(self, poses: np.ndarray, frames: list[int], at: np.ndarray | None = None) -> None:
         """Drive through robot-frame `poses` (x, y, heading of the map camera) of `frames`,
