@@ -29,6 +29,12 @@ params:
   # against 35, 2 gained and none lost, SPL-A 54.2 against 49.6; 44 episodes the same step
   # for step; the reference's own neighbours counted as passes: 36, 3 gained and 2 lost)
   reverse: {repeat: 2, passes: true}
+  # `watch`: while following the costmap, a reference score that after 2 m of driving stands
+  # 1 m above where it stood (medians of 3 perceptions) means the robot follows the route
+  # away from the goal: drive back as at a first localization, at most twice per episode
+  # (tuning protocol, detected loops, seeds 0-2: 109 of 144 runs against 103, 9 gained and
+  # 3 lost, SPL-A 52.6 against 50.4; per seed 37 / 36 / 36 against 37 / 33 / 33)
+  watch: true
   # once the reference is cheap (the goal within 3 m by the map's costs), fit the live view
   # to the goal frame (directly, or through the reference and the map run's odometry) and
   # drive to the goal point it shows: near the goal the camera does not see the floor it

@@ -14,9 +14,10 @@ drives back along the map run, by the map run's visual odometry, when the map fr
 are cheaper (`agents/route_reversal.py`); with `reverse: {repeat: N}` the first localization
 after a drive back ends checks again, up to N more times, and with `reverse: {passes: true}`
 it drives back behind whichever verified view of another pass of the route has the cheapest
-frames behind it. With `look_around` it first turns a full circle and sets off from the
-best-scoring heading (`agents/look_around.py`), driving back only if no view it found is
-cheaper than the frames behind.
+frames behind it. With `watch`, a reference score that rises while the robot follows the
+costmap (`agents/progress_watch.py`) starts a drive back too. With `look_around` it first
+turns a full circle and sets off from the best-scoring heading (`agents/look_around.py`),
+driving back only if no view it found is cheaper than the frames behind.
 
 With `home`, once the reference is cheap (the goal is near by the map's costs), the live view
 is fitted to the goal frame and the robot drives to the goal point that frame shows, placed
@@ -63,6 +64,7 @@ from pixelloop_bench.agents.pose_priors import (
     carried_matches,
     pose_matcher,
 )
+from pixelloop_bench.agents.progress_watch import ProgressWatch
 from pixelloop_bench.agents.route_reversal import MapOdometry, RouteReversal
 from pixelloop_bench.protocol.schema import Episode
 from pixelloop_bench.topo.plan import query_costmap
@@ -95,6 +97,7 @@ class PixelLoopAgent:
         reverse: bool | dict = False,
         home: bool | dict = False,
         pose_prior: bool | dict = False,
+        watch: bool | dict = False,
     ) -> None:
         if perceive_every < 1:
             raise ValueError(f"perceive_every must be >= 1, got {perceive_every}")
@@ -110,6 +113,9 @@ class PixelLoopAgent:
         self.reversal = optional_part(RouteReversal, reverse)
         self.homing = optional_part(GoalHoming, home)
         self.priors = optional_part(PosePriors, pose_prior)
+        self.watch = optional_part(ProgressWatch, watch)
+        if self.watch is not None and self.reversal is None:
+            raise ValueError("watch drives back along the route: it needs reverse")
         self.debug: dict = {}
         self.timings: dict[str, float] = {}
 
@@ -138,6 +144,8 @@ class PixelLoopAgent:
             self.look.reset()
         if self.reversal is not None:
             self.reversal.reset()
+        if self.watch is not None:
+            self.watch.reset()
         if self.reversal is not None or self.homing is not None or self.priors is not None:
             self._odometry = MapOdometry(navmap)
         if self.priors is not None:
@@ -168,6 +176,7 @@ class PixelLoopAgent:
             "goal_fixes": 0,  # goal homing: estimates of the goal point, and those dropped
             "goal_drops": 0,
             "carried": 0,  # perceptions that stood on a carried pose (counted lost too)
+            "wrong_way": 0,  # the progress watch's reports
         }
 
     def goal_plan(self, episode: Episode):
@@ -302,6 +311,18 @@ class PixelLoopAgent:
         self.counts["anchors"] = self.reversal.anchors
         return True
 
+    def watch_progress(self) -> None:
+        """Following the costmap with a rising score: drive back if the frames behind the
+        reference (or another pass) are cheaper (see `agents/progress_watch`)."""
+        if self.reversal.active or (self.look is not None and self.look.active):
+            self.watch.clear()
+        elif self.watch.observe(self.debug["score"]):
+            self.counts["wrong_way"] = self.watch.reports
+            d, pose = self.debug, self.reversal.pose
+            self._start = (d["reference"], self._view, d["score"], pose, d["candidates"])
+            self.drive_back()
+            self._start = None
+
     def look_for_goal(self) -> None:
         """Near the goal by the map's costs: place the goal point in the odometry frame from
         a fit of the live view to the goal frame (see `agents/goal_homing`)."""
@@ -358,6 +379,8 @@ class PixelLoopAgent:
             self.homing.move(odometry)
         if self.priors is not None:
             self.priors.move(odometry)
+        if self.watch is not None:
+            self.watch.move(odometry)
         if perceive:
             costmap = self.perceive(observation["rgb"], depth)
             if self.debug["reference"] is not None and not self.debug["carried"]:
@@ -374,6 +397,8 @@ class PixelLoopAgent:
                     self.counts["looked_around"] = self.look.looked
                 if self.homing is not None:
                     self.look_for_goal()
+                if self.watch is not None and not self._first:
+                    self.watch_progress()
         else:
             costmap = np.full(depth.shape, np.inf, np.float32)
         t0 = time.perf_counter()
