@@ -92,7 +92,11 @@ def test_loops_shorten_a_shortcut_episode(smoke, cache_dir):
     without_cost = _start_cost(smoke, cache_dir, episode, "none")
     assert with_cost < 0.5 * without_cost
     assert with_cost < 3 * episode.d0
-    params = {**load_agent_spec(ROOT / "baselines" / "pixelloop.yaml").params, "reverse": False}
+    params = {
+        **load_agent_spec(ROOT / "baselines" / "pixelloop.yaml").params,
+        "reverse": False,
+        "watch": False,
+    }
     with_loops = _run(smoke, cache_dir, episode, "gt-covisibility", params=params)
     without = _run(smoke, cache_dir, episode, "none", params=params)
     assert with_loops["error"] is None and without["error"] is None
@@ -195,7 +199,9 @@ def test_driving_back_reaches_a_goal_behind_sooner(smoke, cache_dir):
     episode = next(e for e in smoke.episodes if e.id == "tiny_ring-g0-s0")
     assert episode.goal_frame < episode.start_frame
     base = load_agent_spec(ROOT / "baselines" / "pixelloop.yaml").params
-    plain = _run(smoke, cache_dir, episode.id, "none", params={**base, "reverse": False})
+    plain = _run(
+        smoke, cache_dir, episode.id, "none", params={**base, "reverse": False, "watch": False}
+    )
     back = _run(smoke, cache_dir, episode.id, "none", params={**base, "reverse": True})
     assert plain["error"] is None and back["error"] is None
     assert plain["agent_stats"]["reversals"] == 0 and back["agent_stats"]["reversals"] == 1
