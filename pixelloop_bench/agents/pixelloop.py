@@ -311,6 +311,12 @@ class PixelLoopAgent:
         self.counts["anchors"] = self.reversal.anchors
         return True
 
+    def _here(self) -> tuple:
+        """What a drive back starts from: the perception just made (reference, view, score,
+        the odometry pose, the verified candidates)."""
+        d = self.debug
+        return (d["reference"], self._view, d["score"], self.reversal.pose, d["candidates"])
+
     def watch_progress(self) -> None:
         """Following the costmap with a rising score: drive back if the frames behind the
         reference (or another pass) are cheaper (see `agents/progress_watch`)."""
@@ -318,8 +324,7 @@ class PixelLoopAgent:
             self.watch.clear()
         elif self.watch.observe(self.debug["score"]):
             self.counts["wrong_way"] = self.watch.reports
-            d, pose = self.debug, self.reversal.pose
-            self._start = (d["reference"], self._view, d["score"], pose, d["candidates"])
+            self._start = self._here()
             self.drive_back()
             self._start = None
 
@@ -351,8 +356,7 @@ class PixelLoopAgent:
             return
         rise = cost_rise(depth, self.ctx.intrinsics, *self._matched)
         if self.reversal is not None:
-            start = (self.debug["reference"], self._view, self.debug["score"])
-            self._start = (*start, self.reversal.pose, self.debug["candidates"])
+            self._start = self._here()
         if self.look is not None:
             self.look.decide(rise)
             if not self.look.active:
