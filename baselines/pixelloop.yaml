@@ -28,7 +28,13 @@ params:
   # behind the other pass may lead to the goal (tuning protocol, detected loops: 37 of 48
   # against 35, 2 gained and none lost, SPL-A 54.2 against 49.6; 44 episodes the same step
   # for step; the reference's own neighbours counted as passes: 36, 3 gained and 2 lost)
-  reverse: {repeat: 2, passes: true}
+  # `arrive`: a drive back stops at the first localization whose reference score is no
+  # higher than that of the frame it drives to: driving back, the robot often localizes on
+  # another pass of the route through a loop, where the view already leads on (tuning
+  # protocol, detected loops, seeds 0-2: 113 of 144 runs against 109, 10 gained and 6 lost,
+  # SPL-A 58.2 against 52.6; per seed 37 / 38 / 38 against 37 / 36 / 36; it stops a drive
+  # back in 63 of the 144 runs)
+  reverse: {repeat: 2, passes: true, arrive: true}
   # `watch`: while following the costmap, a reference score that after 2 m of driving stands
   # 1 m above where it stood (medians of 3 perceptions) means the robot follows the route
   # away from the goal: drive back as at a first localization, at most twice per episode

@@ -260,3 +260,30 @@ def test_a_drive_back_that_ends_rearms_the_check_while_repeats_remain():
     without.ended()
     without.stop()
     assert not without.ended()
+
+
+def test_arrive_stops_a_drive_back_at_a_view_as_cheap_as_its_end():
+    poses = np.array([[-1.0, 0.0, 0.0], [-2.0, 0.0, 0.0], [-3.0, 0.0, 0.0]])
+    reversal = RouteReversal(reach=0.1, arrive=True, repeat=1)
+    reversal.reset()
+    reversal.start(poses, [9, 8, 7], end_score=4.0)
+    reversal.ended()
+    reversal.localized(6.5)  # a view dearer than the path's last frame: drive on
+    assert reversal.active and reversal.arrivals == 0
+    # re-anchored on the way: the end's cost is still that of the last frame
+    reversal.anchor(poses[1:], [8, 7])
+    reversal.localized(4.2)
+    assert reversal.active
+    reversal.localized(4.0)  # as cheap as the end: stop here and follow this view
+    assert not reversal.active and reversal.arrivals == 1
+    assert reversal.ended()  # the check is re-armed as after any drive back
+    reversal.localized(1.0)  # nothing to stop
+    assert reversal.arrivals == 1
+    without = RouteReversal(reach=0.1)  # the default drives every path to its end
+    without.start(poses, [9, 8, 7], end_score=4.0)
+    without.localized(0.5)
+    assert without.active and without.arrivals == 0
+    unscored = RouteReversal(arrive=True)  # a path started without an end score never arrives
+    unscored.start(poses, [9, 8, 7])
+    unscored.localized(0.0)
+    assert unscored.active

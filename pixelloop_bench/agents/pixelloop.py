@@ -14,10 +14,12 @@ drives back along the map run, by the map run's visual odometry, when the map fr
 are cheaper (`agents/route_reversal.py`); with `reverse: {repeat: N}` the first localization
 after a drive back ends checks again, up to N more times, and with `reverse: {passes: true}`
 it drives back behind whichever verified view of another pass of the route has the cheapest
-frames behind it. With `watch`, a reference score that rises while the robot follows the
-costmap (`agents/progress_watch.py`) starts a drive back too. With `look_around` it first
-turns a full circle and sets off from the best-scoring heading (`agents/look_around.py`),
-driving back only if no view it found is cheaper than the frames behind.
+frames behind it; with `reverse: {arrive: true}` a drive back stops at the first localization
+whose reference is as cheap as the frame it drives to. With `watch`, a reference score that
+rises while the robot follows the costmap (`agents/progress_watch.py`) starts a drive back
+too. With `look_around` it first turns a full circle and sets off from the best-scoring
+heading (`agents/look_around.py`), driving back only if no view it found is cheaper than the
+frames behind.
 
 With `home`, once the reference is cheap (the goal is near by the map's costs), the live view
 is fitted to the goal frame and the robot drives to the goal point that frame shows, placed
@@ -38,6 +40,7 @@ candidate with the lowest median of its lowest 15 % matched costs (the authors' 
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -172,6 +175,7 @@ class PixelLoopAgent:
             "looked_around": 0,
             "reversals": 0,
             "anchors": 0,
+            "arrivals": 0,  # drive backs stopped at a view as cheap as their end (`arrive`)
             "recoveries": 0,  # stuck-rule turns
             "goal_fixes": 0,  # goal homing: estimates of the goal point, and those dropped
             "goal_drops": 0,
@@ -279,7 +283,9 @@ class PixelLoopAgent:
         if not frames:
             return False
         poses = self._odometry.camera_poses(view, reference, frames)
-        self.reversal.start(poses, frames[: len(poses)], at=pose)
+        frames = frames[: len(poses)]
+        end = self._frame_score(frames[-1]) if frames else -math.inf
+        self.reversal.start(poses, frames, at=pose, end_score=end)
         self.counts["reversals"] = self.reversal.reversals
         return self.reversal.active
 
@@ -391,7 +397,8 @@ class PixelLoopAgent:
                 if self.backtrack is not None:
                     self.backtrack.localized(self.debug["verified_matches"])
                 if self.reversal is not None:
-                    self.reversal.localized()
+                    self.reversal.localized(self.debug["score"])
+                    self.counts["arrivals"] = self.reversal.arrivals
                 if self._first:
                     t = time.perf_counter()
                     self.first_localization(depth)

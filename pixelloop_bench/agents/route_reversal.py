@@ -8,8 +8,9 @@ blind instead. The map frames' camera positions come from visual odometry of the
 planar rigid fit of the matched keypoints' 3D points of consecutive map frames, RGB and
 sensor depth only) and the same fit between the live view and the reference; placed in the
 robot's odometry frame, they are driven to in turn, back to the cheapest map frame within
-`max_frames` behind the
-reference.
+`max_frames` behind the reference. Driving back, it may localize on another pass of the route
+(through a loop) and see a place as cheap as the end of the path already; with `arrive` it
+stops there and follows that view's costmap.
 """
 
 from __future__ import annotations
@@ -198,21 +199,28 @@ class RouteReversal:
     # behind it, not only behind the reference: where the route passed twice, the frames
     # behind the other pass may lead to the goal
     passes: bool = False
+    # stop at a localization whose reference score is no higher than the cost of the frame
+    # the drive back ends at: the live view already shows a place as cheap as that end (on
+    # another pass of the route, through a loop), and its costmap leads on from there
+    arrive: bool = False
     _pose: np.ndarray = field(default_factory=lambda: np.zeros(3), init=False)
     _path: list = field(default_factory=list, init=False)  # (x, y, yaw, frame), next last
     _driven: float = field(default=0.0, init=False)  # metres since the last anchor
     _tries: int = field(default=-1, init=False)  # perceptions left facing back (-1: not)
     _facing: float | None = field(default=None, init=False)  # heading to face at the end
     _was_active: bool = field(default=False, init=False)  # at the last `ended` call
+    _end_score: float = field(default=-math.inf, init=False)  # cost of the path's last frame
     reversals: int = field(default=0, init=False)
     anchors: int = field(default=0, init=False)
+    arrivals: int = field(default=0, init=False)
 
     def reset(self) -> None:
         self._pose = np.zeros(3)
         self._path = []
         self._driven, self._tries, self._facing = 0.0, -1, None
         self._was_active = False
-        self.reversals = self.anchors = 0
+        self._end_score = -math.inf
+        self.reversals = self.anchors = self.arrivals = 0
 
     @property
     def active(self) -> bool:
@@ -274,11 +282,18 @@ class RouteReversal:
                 best, best_frames = p, frames
         return best, best_frames
 
-    def start(self, poses: np.ndarray, frames: list[int], at: np.ndarray | None = None) -> None:
+    def start(
+        self,
+        poses: np.ndarray,
+        frames: list[int],
+        at: np.ndarray | None = None,
+        end_score: float = -math.inf,
+    ) -> None:
         """Drive through robot-frame `poses` (x, y, heading of the map camera) of `frames`,
         in order, given where the robot was when they were measured (its odometry pose
-        `at`; now if None)."""
+        `at`; now if None); `end_score`: the reference score of the last frame (`arrive`)."""
         at = self._pose if at is None else at
+        self._end_score = float(end_score)
         c, s = math.cos(at[2]), math.sin(at[2])
         path = [
             (at[0] + c * x - s * y, at[1] + s * x + c * y, at[2] + yaw, f)
@@ -334,14 +349,19 @@ class RouteReversal:
         if self._tries == 0:
             self._tries = -1
 
-    def localized(self) -> None:
-        """A perception found a reference: no need to face the last map view any more."""
+    def localized(self, score: float = math.inf) -> None:
+        """A perception found a reference (of reference score `score`): no need to face the
+        last map view any more; with `arrive`, the drive back stops if the reference is no
+        more costly than the path's last frame."""
         self._facing = None
+        if self.arrive and self.active and score <= self._end_score:
+            self.stop()
+            self.arrivals += 1
 
     def anchor(self, poses: np.ndarray, frames: list[int]) -> None:
         """The rest of the path re-measured from a localization (as `start`, from here)."""
         reversals = self.reversals
-        self.start(poses, frames)
+        self.start(poses, frames, end_score=self._end_score)
         self.reversals = reversals
         self.anchors += 1
 

@@ -1,0 +1,65 @@
+# Variant: the default PixelLoop agent without `reverse: {arrive: true}`: a drive back runs
+# to the end of its path even where it localizes on a view as cheap as that end (the default
+# before it; the agent of results/reference-watch/).
+name: PixelLoop-no-arrive
+agent: pixelloop
+loop_source: detected
+matcher: classical
+depth: noisy
+localization: visual
+params:
+  perceive_every: 2
+  # after a full turn of in-place search without a match, retrace the odometry path to where
+  # the agent was last localized (val_0, detected loops: 9 of 12 episodes instead of 7)
+  retrace: true
+  # when the first view's costs rise with range (facing away from the goal) and the map
+  # frames behind are cheaper, drive back along the map run by its visual odometry (tuning
+  # protocol, detected loops: 30 of 48 episodes against 26, 7 gained and 3 lost; episodes
+  # whose goal lies back along the route: 15 of 27 against 10). A drive back ends at the
+  # cheapest frame within 40 behind, which may face away again, or passes the goal blind:
+  # `repeat: 2` checks the view again at the first localization after one ends, up to twice
+  # (tuning protocol, detected loops: 34 of 48 against 31, 3 gained and none lost, SPL-A 48.0
+  # against 43.8; the 35 episodes that drive back at most once are the same step for step;
+  # validation protocol: 10 of 12 against 11, val_0-g0-s0 lost to a second drive back).
+  # `passes`: drive back behind whichever view verified at that localization has the
+  # cheapest frames behind it, when it lies on another pass of the route (more than 40
+  # frames from the reference): where the route went through one place twice, the frames
+  # behind the other pass may lead to the goal (tuning protocol, detected loops: 37 of 48
+  # against 35, 2 gained and none lost, SPL-A 54.2 against 49.6; 44 episodes the same step
+  # for step; the reference's own neighbours counted as passes: 36, 3 gained and 2 lost)
+  reverse: {repeat: 2, passes: true}
+  # `watch`: while following the costmap, a reference score that after 2 m of driving stands
+  # 1 m above where it stood (medians of 3 perceptions) means the robot follows the route
+  # away from the goal: drive back as at a first localization, at most twice per episode
+  # (tuning protocol, detected loops, seeds 0-2: 109 of 144 runs against 103, 9 gained and
+  # 3 lost, SPL-A 52.6 against 50.4; per seed 37 / 36 / 36 against 37 / 33 / 33)
+  watch: true
+  # once the reference is cheap (the goal within 3 m by the map's costs), fit the live view
+  # to the goal frame (directly, or through the reference and the map run's odometry) and
+  # drive to the goal point it shows: near the goal the camera does not see the floor it
+  # should drive to (tuning protocol, detected loops: 31 of 48, the same episodes as
+  # without, SPL-A 44.4 as without; the failure it removes was seen in a benchmark run: a
+  # robot passing its goal 0.5 m to the side and driving on along the route)
+  home: true
+  reference_share: 0.15
+  densify_reference: true
+  # the live image's matcher (candidates verified sparse, the reference densified); 700
+  # keypoints per image instead of 1000 (tuning protocol, detected loops: 32 of 48 episodes
+  # against 31, 4 gained and 3 lost, SPL-A 45.7 against 44.4; 1.22x the agent's speed)
+  live_matcher: {max_features: 700, densify_max_points: 800}
+  localizer:
+    window: 3
+    # candidates matched per perception while tracking: the reference and one other in turn
+    # (val_0, detected loops: 11 of 12 episodes against 9 of 12 with 3; 1.04x the speed)
+    verify: 2
+    retrieve: 8
+    min_matches: 8
+    # after a failed perception, rank the widened window by the global descriptor and verify
+    # its best 8 frames instead of 2 in turn (tuning protocol, detected loops: 26 of 48
+    # episodes against 20 of 48, 6 gained and none lost)
+    relocalize: 8
+    # ranked by the dense place descriptor of the image shrunk to 80 px (the same grid at half
+    # the resolution, ~4x cheaper; `agents/place_ranking`) instead of 160 px (tuning protocol,
+    # detected loops: 35 of 48 episodes against 34, 2 gained and 1 lost, SPL-A 49.6 against
+    # 48.0; at the global search it took 24 of the first 39 against 27, so that stays full)
+    relocalize_with: coarse-dense-vlad
