@@ -106,3 +106,33 @@ def test_run_keys_follow_scene_route_and_sensor(tiny_scene):
     assert base.startswith(tiny_scene.key)
     assert base != run_key(tiny_scene, RouteConfig.for_split("smoke"), SensorSettings(320, 240))
     assert base != run_key(tiny_scene, RouteConfig.for_split("smoke", seed=1), SensorSettings())
+
+
+def test_map_runs_built_in_parallel_equal_those_built_in_turn(tmp_path, cache_dir, capsys):
+    """`map-run --workers 2` (as `eval` calls it) writes the same frames as building the runs
+    one after another in this process, and prints them in scene order."""
+    import argparse
+    import filecmp
+
+    from pixelloop_bench.commands.world import cmd_map_run
+    from pixelloop_bench.scenes.scene import load_scene
+
+    names = ["tiny_ring", "tiny_corridor"]
+    in_turn = [
+        load_map_run(load_scene(n, cache_dir), SensorSettings(), cache_dir=cache_dir) for n in names
+    ]
+    args = argparse.Namespace(scene=names, width=160, height=120, workers=2, cache_dir=tmp_path)
+    assert cmd_map_run(args) == 0
+    printed = [
+        line.split(":")[0] for line in capsys.readouterr().out.splitlines() if line[:1] != " "
+    ]
+    assert printed == names
+    for name, run in zip(names, in_turn, strict=True):
+        parallel = load_map_run(load_scene(name, tmp_path), SensorSettings(), cache_dir=tmp_path)
+        assert parallel.root != run.root and parallel.root.name == run.root.name
+        files = sorted(p.relative_to(run.root) for p in run.root.rglob("*") if p.is_file())
+        assert files and files == sorted(
+            p.relative_to(parallel.root) for p in parallel.root.rglob("*") if p.is_file()
+        )
+        _, mismatch, errors = filecmp.cmpfiles(run.root, parallel.root, files, shallow=False)
+        assert mismatch == [] and errors == []

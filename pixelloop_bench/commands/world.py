@@ -41,24 +41,43 @@ def cmd_scene_pictures(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_map_run(args: argparse.Namespace) -> int:
-    """Build (or reuse) a scene's mapping run and print its figures."""
+def map_run_summary(name: str, sensor, cache_dir=None) -> str:
+    """Build (or reuse) one scene's mapping run and describe it in two lines."""
     from pixelloop_bench.mapping.maprun import load_map_run
     from pixelloop_bench.scenes.scene import load_scene
 
-    for name in args.scene:
-        t0 = time.perf_counter()
-        scene = load_scene(name, args.cache_dir)
-        run = load_map_run(scene, common.sensor_settings(args), cache_dir=args.cache_dir)
-        st = run.stats
-        print(
-            f"{name}: {st['length_m']:.1f} m, {len(run)} frames, {st['subtrajectories']} "
-            f"sub-trajectories, {st['revisits']} revisit events ({st['revisits_same_heading']} "
-            f"within 45 deg of the earlier heading, {st['revisits_opposite_heading']} beyond "
-            f"90 deg), coverage {100 * st['coverage']:.1f}% within "
-            f"{run.meta['route_config']['coverage_radius']} m, {time.perf_counter() - t0:.1f} s"
-            f"\n  {run.root}"
-        )
+    t0 = time.perf_counter()
+    run = load_map_run(load_scene(name, cache_dir), sensor, cache_dir=cache_dir)
+    st = run.stats
+    return (
+        f"{name}: {st['length_m']:.1f} m, {len(run)} frames, {st['subtrajectories']} "
+        f"sub-trajectories, {st['revisits']} revisit events ({st['revisits_same_heading']} "
+        f"within 45 deg of the earlier heading, {st['revisits_opposite_heading']} beyond "
+        f"90 deg), coverage {100 * st['coverage']:.1f}% within "
+        f"{run.meta['route_config']['coverage_radius']} m, {time.perf_counter() - t0:.1f} s"
+        f"\n  {run.root}"
+    )
+
+
+def cmd_map_run(args: argparse.Namespace) -> int:
+    """Build (or reuse) the scenes' mapping runs, in parallel over scenes with `--workers`,
+    and print their figures in scene order."""
+    sensor = common.sensor_settings(args)
+    workers = min(args.workers, len(args.scene))
+    if workers <= 1:
+        for name in args.scene:
+            print(map_run_summary(name, sensor, args.cache_dir))
+        return 0
+    from concurrent.futures import ProcessPoolExecutor
+    from itertools import repeat
+
+    from pixelloop_bench.eval.runner import init_worker_process, worker_context
+
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=worker_context(), initializer=init_worker_process
+    ) as pool:
+        for line in pool.map(map_run_summary, args.scene, repeat(sensor), repeat(args.cache_dir)):
+            print(line)
     return 0
 
 
@@ -192,6 +211,7 @@ def register(sub) -> None:
     p = sub.add_parser("map-run", help="build (or reuse) mapping runs and print their figures")
     p.add_argument("--scene", nargs="+", required=True)
     common.sensor_args(p)
+    p.add_argument("--workers", type=int, default=1, help="scenes built in parallel")
     p.set_defaults(func=cmd_map_run)
 
     p = sub.add_parser("make-protocol", help="regenerate protocol files in episodes/")
