@@ -62,22 +62,11 @@ def map_run_summary(name: str, sensor, cache_dir=None) -> str:
 def cmd_map_run(args: argparse.Namespace) -> int:
     """Build (or reuse) the scenes' mapping runs, in parallel over scenes with `--workers`,
     and print their figures in scene order."""
-    sensor = common.sensor_settings(args)
-    workers = min(args.workers, len(args.scene))
-    if workers <= 1:
-        for name in args.scene:
-            print(map_run_summary(name, sensor, args.cache_dir))
-        return 0
-    from concurrent.futures import ProcessPoolExecutor
-    from itertools import repeat
+    from pixelloop_bench.eval.runner import map_in_workers
 
-    from pixelloop_bench.eval.runner import init_worker_process, worker_context
-
-    with ProcessPoolExecutor(
-        max_workers=workers, mp_context=worker_context(), initializer=init_worker_process
-    ) as pool:
-        for line in pool.map(map_run_summary, args.scene, repeat(sensor), repeat(args.cache_dir)):
-            print(line)
+    calls = [(name, common.sensor_settings(args), args.cache_dir) for name in args.scene]
+    for line in map_in_workers(map_run_summary, calls, min(args.workers, len(calls))):
+        print(line)
     return 0
 
 

@@ -127,19 +127,10 @@ def costmap_mae(
         for message in messages:
             log(message)
 
-    if workers <= 1 or len(args) <= 1:
-        for a in args:
-            collect(scene_scores(*a, **extra))
-    else:
-        from concurrent.futures import ProcessPoolExecutor
+    from pixelloop_bench.eval.runner import map_in_workers
 
-        from pixelloop_bench.eval.runner import init_worker_process, worker_context
-
-        with ProcessPoolExecutor(
-            max_workers=workers, mp_context=worker_context(), initializer=init_worker_process
-        ) as pool:
-            for future in [pool.submit(scene_scores, *a, **extra) for a in args]:
-                collect(future.result())
+    for result in map_in_workers(scene_scores, args, min(workers, len(args)), **extra):
+        collect(result)
     return pd.DataFrame(rows)
 
 

@@ -13,17 +13,15 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from pixelloop_bench.agents.registry import AgentSpec, load_agent_spec
 from pixelloop_bench.eval.runner import (
     config_key,
-    init_worker_process,
     load_records,
+    map_in_workers,
     run_sweep,
-    worker_context,
 )
 from pixelloop_bench.protocol.schema import Protocol, load_protocol
 
@@ -150,14 +148,8 @@ def prepare(protocol: Protocol, specs: list[AgentSpec], scenes: list[str], opts:
     configs = sorted({(s.loop_source, s.matcher, s.depth) for s in specs if s.matcher != "none"})
     if not configs:
         return []
-    args = [(name, protocol, configs, opts.cache_dir, specs) for name in scenes]
-    if opts.workers <= 1:
-        return [prepare_scene(*a) for a in args]
-    with ProcessPoolExecutor(
-        max_workers=opts.workers, mp_context=worker_context(), initializer=init_worker_process
-    ) as pool:
-        futures = [pool.submit(prepare_scene, *a) for a in args]
-        return [f.result() for f in futures]
+    calls = [(name, protocol, configs, opts.cache_dir, specs) for name in scenes]
+    return list(map_in_workers(prepare_scene, calls, opts.workers))
 
 
 def run_eval(opts: EvalOptions) -> Path:

@@ -255,6 +255,19 @@ def exit_with_parent(interval: float = 0.5) -> None:
     threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
 
 
+def map_in_workers(fn: Callable, calls: list[tuple], workers: int, **kwargs) -> Iterable:
+    """fn(*call, **kwargs) for each call, yielded in order: in this process when `workers` <=
+    1, else in a pool of that many spawned, single-threaded worker processes."""
+    if workers <= 1:
+        yield from (fn(*call, **kwargs) for call in calls)
+        return
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=worker_context(), initializer=init_worker_process
+    ) as pool:
+        for future in [pool.submit(fn, *call, **kwargs) for call in calls]:
+            yield future.result()
+
+
 def _init_worker(spec: AgentSpec, protocol: Protocol, cache_dir) -> None:
     global _WORKER
     init_worker_process()
