@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
-import cv2
 import numpy as np
 import pytest
+from map_frames import ImageRun, textured
 
 from pixelloop_bench.agents.localization import (
     LocalizerConfig,
@@ -20,27 +20,6 @@ from pixelloop_bench.agents.registry import make_agent
 def test_localizer_config_rejects_an_unknown_place_descriptor():
     with pytest.raises(ValueError, match="relocalize_with must be one of"):
         LocalizerConfig(relocalize_with="netvlad")
-
-
-def textured(seed: int) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    noise = rng.uniform(0, 255, size=(30, 40, 3)).astype(np.uint8)
-    return cv2.resize(noise, (160, 120), interpolation=cv2.INTER_CUBIC)
-
-
-class _Run:
-    """A map run of a few images."""
-
-    key = "run"
-
-    def __init__(self, rgbs: list[np.ndarray]) -> None:
-        self._rgbs = rgbs
-
-    def __len__(self) -> int:
-        return len(self._rgbs)
-
-    def rgb(self, i: int) -> np.ndarray:
-        return self._rgbs[i]
 
 
 def test_coarse_dense_vlad_keeps_its_own_cache_and_still_tells_places_apart(tmp_path):
@@ -58,7 +37,7 @@ def test_coarse_dense_vlad_keeps_its_own_cache_and_still_tells_places_apart(tmp_
 
 def test_the_localizer_builds_each_named_descriptor_once_per_map(tmp_path):
     rgbs = [textured(s) for s in range(3)]
-    navmap = SimpleNamespace(run=_Run(rgbs), shared={}, cache_dir=tmp_path)
+    navmap = SimpleNamespace(run=ImageRun(rgbs), shared={}, cache_dir=tmp_path)
     loc = VisualLocalizer(navmap, object(), LocalizerConfig())
     coarse = loc.place_descriptor("coarse-dense-vlad")
     assert coarse.width == COARSE_WIDTH and loc.place_descriptor("coarse-dense-vlad") is coarse
@@ -74,7 +53,7 @@ def test_the_descriptors_a_localizer_ranks_by():
     assert place_descriptor_names(LocalizerConfig(relocalize=8)) == ("dense-vlad",)
 
 
-class _Unreadable(_Run):
+class _Unreadable(ImageRun):
     """A map run whose images must not be read: its descriptors are expected on disk."""
 
     def rgb(self, i: int) -> np.ndarray:
@@ -89,8 +68,8 @@ def test_eval_prepares_the_agents_place_descriptors_once_per_map_run(tmp_path):
     spec = load_agent_spec(repo_root() / "baselines" / "pixelloop.yaml")
     oracle = load_agent_spec(repo_root() / "baselines" / "oracle.yaml")  # has no hook
     rgbs = [textured(s) for s in range(3)]
-    prepare_agents(_Run(rgbs), [spec, spec.with_options(loop_source="none"), oracle], tmp_path)
-    names = sorted(p.name for p in (tmp_path / "localization").iterdir())
+    prepare_agents(ImageRun(rgbs), [spec, spec.with_options(loop_source="none"), oracle], tmp_path)
+    names = sorted(p.name for p in (tmp_path / "localization").glob("*-vlad*"))
     assert len(names) == 2 and "-w80-" in names[1]  # the default ranks by both
     # an episode's localizer now loads them instead of describing the map frames
     navmap = SimpleNamespace(run=_Unreadable(rgbs), shared={}, cache_dir=tmp_path)

@@ -40,12 +40,13 @@ from pixelloop_bench.agents.live_matchers import (
     check_ground_truth_inputs,
     live_matchers,
     live_view,
+    sparse_live_matcher,
 )
 from pixelloop_bench.agents.localization import (
     Candidate,
     LocalizerConfig,
     make_localizer,
-    prepare_place_descriptors,
+    prepare_localizer,
 )
 from pixelloop_bench.agents.odometry_frame import from_robot, integrate, to_robot
 from pixelloop_bench.agents.route_reversal import MapOdometry, planar_ransac
@@ -104,9 +105,11 @@ class ImageGraphAgent:
         self.debug: dict = {}
         self.timings: dict[str, float] = {}
 
-    def prepare_map_run(self, run, cache_dir=None) -> None:
-        """The map frames' place descriptors, built once per scene by `eval` (as PixelLoop's)."""
-        prepare_place_descriptors(run, self.localizer_config, cache_dir)
+    def prepare_map_run(self, run, matcher: str, cache_dir=None) -> None:
+        """The map frames' place descriptors and keypoints, built once per scene by `eval`
+        (as PixelLoop's)."""
+        matcher = sparse_live_matcher(matcher, self.live_matcher)
+        prepare_localizer(run, self.localizer_config, matcher, cache_dir)
 
     def reset(self, episode: Episode, context: AgentContext) -> None:
         navmap = context.extras.get("navmap")

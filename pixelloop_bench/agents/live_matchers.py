@@ -40,16 +40,32 @@ def live_matchers(navmap, settings: dict) -> tuple[object, object]:
             f"live_matcher backend {name!r} needs the true poses and rendered depth, which only "
             f"a map of a ground-truth matcher provides (this map's: {navmap.matcher_name!r})"
         )
-    known = matcher_settings(name)
-    params = {k: v for k, v in settings.items() if k in known}
-    sparse = {**params, "densify": False} if "densify" in known else params
     out = []
-    for stage, p in (("sparse", sparse), ("dense", params)):
+    for stage, p in live_matcher_params(name, settings).items():
         key = f"live-matcher/{name}/{stage}/{sorted(p.items())}"
         if key not in navmap.shared:
             navmap.shared[key] = two_stage(get_matcher(name, **p))
         out.append(navmap.shared[key])
     return out[0], out[1]
+
+
+def live_matcher_params(name: str, settings: dict) -> dict[str, dict]:
+    """The settings of the "sparse" and "dense" stages' matchers of kind `name`: those of
+    `settings` the kind has, without densification for the sparse stage."""
+    known = matcher_settings(name)
+    params = {k: v for k, v in settings.items() if k in known}
+    sparse = {**params, "densify": False} if "densify" in known else params
+    return {"sparse": sparse, "dense": params}
+
+
+def sparse_live_matcher(map_matcher: str, settings: dict):
+    """The matcher that verifies candidates for a map of matcher kind `map_matcher` (the
+    localizer's: it describes the map frames), built as `live_matchers` builds it."""
+    from pixelloop_bench.perception.registry import get_matcher
+    from pixelloop_bench.perception.stages import two_stage
+
+    name = settings.get("backend", map_matcher)
+    return two_stage(get_matcher(name, **live_matcher_params(name, settings)["sparse"]))
 
 
 def check_ground_truth_inputs(navmap, context) -> None:

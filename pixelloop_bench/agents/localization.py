@@ -12,7 +12,8 @@ widened window and its best `relocalize` frames are verified), and after `lost_a
 the search goes global again, once every `global_every` perceptions while lost. A candidate is
 verified when the matcher keeps at least `min_matches`. With `priors` (`agents/pose_priors`)
 and a matcher whose `verify_features` takes a prior pose, each candidate with a prior is also
-matched by projection.
+matched by projection. The map frames' features come from the keypoints `eval` keeps on disk
+per map run and matcher (`agents/map_keypoints`), or are described on first use.
 
 `OracleLocalizer` (an ablation, named in the tables) picks the map frames whose poses are
 nearest the true live pose instead of retrieving them.
@@ -26,6 +27,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pixelloop_bench.agents.map_keypoints import (
+    build_map_keypoints,
+    load_map_keypoints,
+    stores_keypoints,
+)
 from pixelloop_bench.agents.place_ranking import PLACE_DESCRIPTORS, DenseVlad, place_descriptor
 from pixelloop_bench.perception.types import Matches, View
 
@@ -74,6 +80,14 @@ def prepare_place_descriptors(run, config: LocalizerConfig, cache_dir=None) -> N
         place_descriptor(name, run, cache_dir)
 
 
+def prepare_localizer(run, config: LocalizerConfig, matcher, cache_dir=None) -> None:
+    """Describe every map frame of `run` as a localizer with `config` and the live matcher
+    `matcher` reads them (place descriptors, keypoints) and cache them on disk, so that no
+    episode has to (`eval` calls the agents' `prepare_map_run` per scene while preparing)."""
+    prepare_place_descriptors(run, config, cache_dir)
+    build_map_keypoints(run, matcher, cache_dir)
+
+
 @dataclass
 class Candidate:
     frame: int
@@ -107,9 +121,23 @@ class VisualLocalizer:
         return self._shared[name]
 
     def map_features(self, i: int):
+        """The matcher's features of map frame i (described once per scene and matcher)."""
         if i not in self._features:
-            self._features[i] = self.matcher.features(self.navmap.view(i))
+            view, keypoints = self.navmap.view(i), self._map_keypoints()
+            if keypoints is None:
+                self._features[i] = self.matcher.features(view)
+            else:
+                self._features[i] = self.matcher.features(view, keypoints[i])
         return self._features[i]
+
+    def _map_keypoints(self) -> list | None:
+        """The map frames' keypoints for this matcher from disk, when `eval` built them."""
+        if "keypoints" not in self._shared:
+            found = None
+            if stores_keypoints(self.matcher):
+                found = load_map_keypoints(self.navmap.run, self.matcher, self.navmap.cache_dir)
+            self._shared["keypoints"] = found
+        return self._shared["keypoints"]
 
     def verify(self, view: View, features, frames) -> list[Candidate]:
         """The frames whose matches to the live view survive verification."""

@@ -53,12 +53,13 @@ from pixelloop_bench.agents.live_matchers import (
     check_ground_truth_inputs,
     live_matchers,
     live_view,
+    sparse_live_matcher,
 )
 from pixelloop_bench.agents.localization import (
     Candidate,
     LocalizerConfig,
     make_localizer,
-    prepare_place_descriptors,
+    prepare_localizer,
 )
 from pixelloop_bench.agents.look_around import LookAround, cost_rise
 from pixelloop_bench.agents.pose_priors import (
@@ -122,11 +123,13 @@ class PixelLoopAgent:
         self.debug: dict = {}
         self.timings: dict[str, float] = {}
 
-    def prepare_map_run(self, run, cache_dir=None) -> None:
-        """Build what this agent would otherwise compute in its first episode on a map run:
-        the place descriptors of every map frame (`eval` calls it once per scene while it
+    def prepare_map_run(self, run, matcher: str, cache_dir=None) -> None:
+        """Build what this agent would otherwise compute in the first episodes on a map run,
+        in every worker: the place descriptors of every map frame and their keypoints for
+        the live matcher of a map of kind `matcher` (`eval` calls it once per scene while it
         prepares the maps, in parallel over scenes)."""
-        prepare_place_descriptors(run, self.localizer_config, cache_dir)
+        matcher = sparse_live_matcher(matcher, self.live_matcher)
+        prepare_localizer(run, self.localizer_config, matcher, cache_dir)
 
     def reset(self, episode: Episode, context: AgentContext) -> None:
         navmap = context.extras.get("navmap")

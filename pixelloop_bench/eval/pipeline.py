@@ -128,20 +128,21 @@ def prepare_scene(
 
 
 def prepare_agents(run, specs: Sequence[AgentSpec], cache_dir=None) -> None:
-    """Call each agent's optional `prepare_map_run(run, cache_dir)`: what it would otherwise
-    compute (and cache) in its first episode on the scene, in every worker at once, is built
-    here once per scene, in parallel over scenes."""
+    """Call each agent's optional `prepare_map_run(run, matcher, cache_dir)` (`matcher`: the
+    kind its map is built with): what it would otherwise compute (and cache) in its first
+    episodes on the scene, in every worker of every sweep, is built here once per scene, in
+    parallel over scenes."""
     from pixelloop_bench.agents.registry import make_agent
 
     done = set()
     for spec in specs:
-        key = (spec.agent, json.dumps(spec.params, sort_keys=True, default=str))
+        key = (spec.agent, spec.matcher, json.dumps(spec.params, sort_keys=True, default=str))
         if key in done:
             continue
         done.add(key)
         hook = getattr(make_agent(spec), "prepare_map_run", None)
         if hook is not None:
-            hook(run, cache_dir)
+            hook(run, spec.matcher, cache_dir)
 
 
 def prepare(protocol: Protocol, specs: list[AgentSpec], scenes: list[str], opts: EvalOptions):

@@ -201,20 +201,30 @@ class ClassicalMatcher:
     def __repr__(self) -> str:
         return f"ClassicalMatcher({self.params})"
 
-    def features(self, view: View) -> ViewFeatures:
-        """Keypoints, descriptors and flow inputs of one view; depends on its RGB only."""
-        grey = cv2.cvtColor(np.ascontiguousarray(view.rgb), cv2.COLOR_RGB2GRAY)
+    def keypoints(self, rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Keypoints (N, 2) in the image's pixels and the detector's own descriptors (SIFT's
+        whole-numbered floats, ORB's packed bits): the expensive part of `features`, which
+        `agents/map_keypoints` keeps on disk for the map frames."""
+        grey = cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2GRAY)
         img = self._clahe.apply(grey) if self._clahe is not None else grey
         scale = self.params.upscale if grey.shape[1] < self.params.upscale_below else 1.0
         if scale != 1.0:
             img = cv2.resize(img, None, fx=scale, fy=scale, interpolation=cv2.INTER_LINEAR)
         kps, desc = self._detector.detectAndCompute(img, None)
         if desc is None or not kps:
-            pts = np.zeros((0, 2))
-            desc = np.zeros((0, 128 if self.params.detector == "sift" else 256), np.float32)
-        else:
-            pts = (np.array([k.pt for k in kps]) + 0.5) / scale - 0.5  # resize aligns centres
-            desc = root_sift(desc) if self.params.detector == "sift" else unpack_bits(desc)
+            width = 128 if self.params.detector == "sift" else 32
+            dtype = np.float32 if self.params.detector == "sift" else np.uint8
+            return np.zeros((0, 2)), np.zeros((0, width), dtype)
+        return (np.array([k.pt for k in kps]) + 0.5) / scale - 0.5, desc  # resize aligns centres
+
+    def features(
+        self, view: View, keypoints: tuple[np.ndarray, np.ndarray] | None = None
+    ) -> ViewFeatures:
+        """Keypoints, descriptors and flow inputs of one view; depends on its RGB only.
+        `keypoints`: what `keypoints(view.rgb)` gives, when it was computed before."""
+        pts, desc = self.keypoints(view.rgb) if keypoints is None else keypoints
+        desc = root_sift(desc) if self.params.detector == "sift" else unpack_bits(desc)
+        grey = cv2.cvtColor(np.ascontiguousarray(view.rgb), cv2.COLOR_RGB2GRAY)
         texture = cv2.cornerMinEigenVal(grey.astype(np.float32) / 255.0, 3, 3)
         return ViewFeatures(pts, desc, grey, texture)
 
