@@ -35,7 +35,7 @@ def test_features_from_stored_keypoints_equal_those_computed(tmp_path, detector)
         assert data["descriptors"].dtype == np.uint8  # SIFT's whole numbers kept as bytes
         assert list(data["counts"] > 0) == [True, True, False, True]
     stored = load_map_keypoints(run, matcher, tmp_path)
-    assert len(stored) == len(run)
+    assert len(stored) == len(run) and stored[0][1].dtype == np.uint8  # a quarter of floats
     for i, keypoints in enumerate(stored):
         a, b = matcher.features(_view(run, i)), matcher.features(_view(run, i), keypoints)
         for name in ("keypoints", "descriptors", "grey", "texture"):

@@ -6,8 +6,8 @@ so that the workers of each sweep load them instead of describing the map frames
 Only a matcher with `keypoints(rgb) -> (points, descriptors)` and `features(view, keypoints)`
 is stored (the classical one); for any other the localizer describes map frames as it needs
 them. The file is named by the map run and the matcher's settings; SIFT descriptors, whole
-numbers from 0 to 255, are kept as bytes, so the loaded features equal the computed ones
-exactly.
+numbers from 0 to 255, are kept (on disk and once loaded) as bytes, a quarter of their float
+size, and the features built from them equal the computed ones exactly.
 """
 
 from __future__ import annotations
@@ -61,7 +61,6 @@ def build_map_keypoints(run, matcher, cache_dir=None) -> Path | None:
         buf,
         points=np.concatenate(points).astype(np.float64),
         descriptors=_compact(desc),
-        descriptor_dtype=np.array(desc.dtype.str),
         counts=counts,
     )
     atomic_write_bytes(path, buf.getvalue())
@@ -69,8 +68,9 @@ def build_map_keypoints(run, matcher, cache_dir=None) -> Path | None:
 
 
 def load_map_keypoints(run, matcher, cache_dir=None) -> list[tuple[np.ndarray, np.ndarray]] | None:
-    """Per map frame, (points, descriptors) as `matcher.keypoints` gives them, from the
-    keypoints file; None when there is none (or the matcher does not store keypoints)."""
+    """Per map frame, (points, descriptors) with the values `matcher.keypoints` gives (SIFT's
+    descriptors as bytes), from the keypoints file; None when there is none (or the matcher
+    does not store keypoints)."""
     if not stores_keypoints(matcher):
         return None
     path = keypoints_file(run, matcher, cache_dir)
@@ -80,8 +80,7 @@ def load_map_keypoints(run, matcher, cache_dir=None) -> list[tuple[np.ndarray, n
         counts = data["counts"]
         if len(counts) != len(run):
             raise ValueError(f"{path}: counts: {len(counts)} frames, the map run has {len(run)}")
-        dtype = np.dtype(str(data["descriptor_dtype"]))
-        desc = data["descriptors"].astype(dtype)
+        desc = data["descriptors"]
         points = data["points"]
     splits = np.cumsum(counts)[:-1]
     return list(zip(np.split(points, splits), np.split(desc, splits), strict=True))

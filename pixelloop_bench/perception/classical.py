@@ -221,7 +221,8 @@ class ClassicalMatcher:
         self, view: View, keypoints: tuple[np.ndarray, np.ndarray] | None = None
     ) -> ViewFeatures:
         """Keypoints, descriptors and flow inputs of one view; depends on its RGB only.
-        `keypoints`: what `keypoints(view.rgb)` gives, when it was computed before."""
+        `keypoints`: what `keypoints(view.rgb)` gives (its values; SIFT's may be bytes), when
+        it was computed before."""
         pts, desc = self.keypoints(view.rgb) if keypoints is None else keypoints
         desc = root_sift(desc) if self.params.detector == "sift" else unpack_bits(desc)
         grey = cv2.cvtColor(np.ascontiguousarray(view.rgb), cv2.COLOR_RGB2GRAY)
