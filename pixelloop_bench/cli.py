@@ -9,6 +9,10 @@ from collections.abc import Sequence
 
 from pixelloop_bench.commands import bench, maps, navigation, world
 from pixelloop_bench.config import ConfigError
+from pixelloop_bench.mapping.route import RouteError
+
+# what a user's input or scene can cause: one line naming the cause, no traceback
+EXPECTED_ERRORS = (ConfigError, ValueError, FileNotFoundError, RouteError)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -31,7 +35,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ConfigError, ValueError, FileNotFoundError) as exc:
+    except EXPECTED_ERRORS as exc:
         if args.traceback:
             raise
         print(f"pixelloop-bench: error: {exc}", file=sys.stderr)

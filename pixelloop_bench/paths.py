@@ -26,6 +26,19 @@ def repo_root() -> Path | None:
     return root if (root / "pyproject.toml").exists() else None
 
 
+def project_file(path: str | Path) -> Path:
+    """A project file named relative to the checkout (`baselines/pixelloop.yaml`,
+    `episodes/smoke.json`): the path itself where it exists from here, else the checkout's
+    copy, so that the defaults work from any working directory."""
+    path = Path(path)
+    if path.is_absolute() or path.exists():
+        return path
+    root = repo_root()
+    if root is not None and (root / path).exists():
+        return root / path
+    return path
+
+
 def envs_dir() -> Path:
     """The scene specs: $PIXELLOOP_BENCH_ENVS, the checkout's envs/, or the installed copy."""
     if os.environ.get(ENVS_ENV):

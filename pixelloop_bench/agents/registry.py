@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from pixelloop_bench.config import ConfigError, load_dataclass, read_yaml, to_plain
+from pixelloop_bench.paths import project_file
 
 AGENTS: dict[str, str] = {
     "oracle": "pixelloop_bench.agents.oracle:OracleAgent",
@@ -59,6 +60,8 @@ class AgentSpec:
 
 
 def load_agent_spec(path: str | Path) -> AgentSpec:
+    """An agent file, relative to the working directory or to the checkout."""
+    path = project_file(path)
     return load_dataclass(AgentSpec, read_yaml(path), str(path))
 
 

@@ -20,7 +20,7 @@ def _size(folder: Path) -> int:
 
 def run_mapping_bench(name: str, cache_dir=None, repeats: int = 3) -> str:
     scene = load_scene(name, cache_dir)
-    config = RouteConfig.for_split(scene.split)
+    config = RouteConfig.for_scene(scene)
     plan_t, route = [], None
     for _ in range(repeats):
         t0 = time.perf_counter()

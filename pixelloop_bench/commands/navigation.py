@@ -40,15 +40,21 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     opts = _eval_options(args, args.protocol, args.results)
-    scenes = list(args.scenes or load_protocol(args.protocol).scenes())  # the protocol's scenes
+    protocol = load_protocol(args.protocol)
+    scenes = list(args.scenes or protocol.scenes())  # the protocol's scenes
+    unknown = sorted(set(scenes) - set(protocol.scenes()))
+    if unknown:
+        raise ValueError(f"{args.protocol}: no episodes in scenes {unknown}")
+    sources = [protocol.scene_source(name) for name in scenes]
     args.split = None
     print("== scenes ==")
-    args.scenes = scenes
+    args.scenes = sources
     cmd_scenes(args)
     print("\n== mapping runs ==")
-    args.scene = scenes
+    args.scene = sources
     args.width, args.height = 160, 120
     cmd_map_run(args)
+    args.scenes = scenes
     print("\n== protocol ==")
     if cmd_validate(args) != 0:
         return 1

@@ -71,19 +71,39 @@ def cmd_map_run(args: argparse.Namespace) -> int:
 
 
 def cmd_make_protocol(args: argparse.Namespace) -> int:
-    """Regenerate the named protocol files in episodes/ (deterministic)."""
+    """Regenerate the named protocol files in episodes/, or make a protocol for any scenes
+    (`--scenes`, names or spec files) with the benchmark generator's settings."""
     import pandas as pd
 
     from pixelloop_bench.protocol.catalog import (
         PROTOCOLS,
         build_protocol,
+        protocol_for_scenes,
         protocol_path,
         protocol_summary,
     )
+    from pixelloop_bench.protocol.generate import ProtocolConfig
 
-    for name in args.name or list(PROTOCOLS):
-        protocol = build_protocol(name, args.cache_dir)
-        path = Path(args.out) if args.out else protocol_path(name)
+    if args.scenes:
+        if args.name or not args.out:
+            raise ValueError("make-protocol --scenes takes no protocol names and needs --out")
+        goals = args.goals
+        total = args.episodes or goals * len(args.scenes) * 2
+        starts = tuple(args.starts) if args.starts else (1, max(1, -(-total // goals)))
+        cfg = ProtocolConfig(
+            name=args.protocol_name or Path(args.out).stem,
+            seed=args.seed,
+            goals_per_scene=goals,
+            starts_per_goal=starts,
+            total_episodes=total,
+        )
+        made = [(cfg.name, protocol_for_scenes(args.scenes, cfg, args.cache_dir), args.out)]
+    else:
+        made = [
+            (name, build_protocol(name, args.cache_dir), args.out or protocol_path(name))
+            for name in args.name or list(PROTOCOLS)
+        ]
+    for name, protocol, path in made:
         protocol.save(path)
         print(f"{name}: {len(protocol.episodes)} episodes -> {path}")
         print(pd.DataFrame(protocol_summary(protocol)).to_string(index=False))
@@ -123,7 +143,7 @@ def cmd_protocol_pictures(args: argparse.Namespace) -> int:
     protocol = load_protocol(args.protocol)
     out = Path(args.out)
     for name in protocol.scenes():
-        scene = load_scene(name, args.cache_dir)
+        scene = load_scene(protocol.scene_source(name), args.cache_dir)
         run = load_map_run(scene, protocol.sensor, cache_dir=args.cache_dir)
         episodes = [e for e in protocol.episodes if e.scene == name]
         protocol_map(scene, run, episodes).save(out / f"{name}_protocol.png")
@@ -203,9 +223,28 @@ def register(sub) -> None:
     p.add_argument("--workers", type=int, default=1, help="scenes built in parallel")
     p.set_defaults(func=cmd_map_run)
 
-    p = sub.add_parser("make-protocol", help="regenerate protocol files in episodes/")
+    p = sub.add_parser(
+        "make-protocol", help="regenerate protocol files in episodes/, or make one for any scenes"
+    )
     p.add_argument("name", nargs="*", help="protocol names (default: all of them)")
     p.add_argument("--out", default=None, help="write here instead of episodes/")
+    p.add_argument(
+        "--scenes", nargs="+", default=None, help="scene names or spec files (needs --out)"
+    )
+    p.add_argument("--protocol-name", default=None, help="with --scenes (default: --out's stem)")
+    p.add_argument("--goals", type=int, default=3, help="goals per scene, with --scenes")
+    p.add_argument(
+        "--episodes", type=int, default=None, help="episodes in all (default: 2 per goal)"
+    )
+    p.add_argument(
+        "--starts",
+        type=int,
+        nargs=2,
+        default=None,
+        metavar=("MIN", "MAX"),
+        help="starts per goal (default: 1 to as many as the episodes need)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="the generator's seed, with --scenes")
     p.set_defaults(func=cmd_make_protocol)
 
     p = sub.add_parser("validate", help="check a protocol file against the scenes")

@@ -75,9 +75,12 @@ def scene_goals(protocol, scene: str, src: SensorSettings, dst: SensorSettings) 
 
 
 def _protocol(name: str, cache_dir=None):
+    """A protocol by file path, or by name (its file in episodes/, else regenerated)."""
     from pixelloop_bench.protocol.catalog import build_protocol, protocol_path
     from pixelloop_bench.protocol.schema import load_protocol
 
+    if name.endswith(".json") and Path(name).is_file():
+        return load_protocol(name)
     try:
         path = protocol_path(name)
     except (ValueError, FileNotFoundError):
@@ -159,7 +162,7 @@ def scene_scores(
     sizes: list[dict] = []
     messages: list[str] = []
     t0 = time.perf_counter()
-    scene = load_scene(name, cache_dir)
+    scene = load_scene(protocol.scene_source(name), cache_dir)
     run = load_map_run(scene, sensor, cache_dir=cache_dir)
     goals = scene_goals(protocol, name, protocol.sensor, sensor)
     if not goals:
@@ -349,10 +352,11 @@ def write_costmap_mae(
         else "GT-correspondence reference built with each row's own loops"
     )
     n_goals = frames.groupby("scene")["goal"].nunique().sum() if len(frames) else 0
+    protocol_label = _protocol(protocol_name, cache_dir).name
     text = [
         f"# Costmap MAE (Table I): {backend}",
         "",
-        f"Protocol `{protocol_name}`, {len(scenes)} scenes ({', '.join(scenes)}), "
+        f"Protocol `{protocol_label}`, {len(scenes)} scenes ({', '.join(scenes)}), "
         f"{n_goals} goals, sensor {sensor.width}x{sensor.height}; every map frame of every "
         f"goal. Cells are mean / median over frames of the share of valid pixels where the "
         f"lowest-k% masks disagree (lower is better). {ref_note}. "

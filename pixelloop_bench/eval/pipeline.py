@@ -99,7 +99,7 @@ def prepare_scene(
     from pixelloop_bench.scenes.scene import load_scene
 
     t0 = time.perf_counter()
-    scene = load_scene(scene_name, cache_dir)
+    scene = load_scene(protocol.scene_source(scene_name), cache_dir)
     run = load_map_run(scene, protocol.sensor, cache_dir=cache_dir)
     episodes = [e for e in protocol.episodes if e.scene == scene_name]
     goals = {(e.goal_frame, tuple(e.goal_pixel)): e for e in episodes}
@@ -199,7 +199,15 @@ def run_eval(opts: EvalOptions) -> Path:
 
         t0 = time.perf_counter()
         log("\n== loop quality ==")
-        write_loop_report(run_id, scenes, protocol.sensor, depth, opts.results, opts.cache_dir)
+        write_loop_report(
+            run_id,
+            scenes,
+            protocol.sensor,
+            depth,
+            opts.results,
+            opts.cache_dir,
+            scene_sources=protocol.scene_specs,
+        )
         log(f"written to {out / 'loops.md'}")
         timings["loops_report_s"] = time.perf_counter() - t0
 
@@ -233,7 +241,9 @@ def write_mae(run_id: str, scenes: list[str], protocol: Protocol, spec: AgentSpe
         per_scene = {}
         for name in scenes:
             run = load_map_run(
-                load_scene(name, opts.cache_dir), protocol.sensor, cache_dir=opts.cache_dir
+                load_scene(protocol.scene_source(name), opts.cache_dir),
+                protocol.sensor,
+                cache_dir=opts.cache_dir,
             )
             per_scene[name] = run_loops(source, run, spec.depth, opts.cache_dir).as_tuples()
         loop_sets[loop_label(source)] = per_scene
@@ -244,7 +254,7 @@ def write_mae(run_id: str, scenes: list[str], protocol: Protocol, spec: AgentSpe
         spec.matcher,
         spec.depth,
         loop_sets,
-        protocol_name=protocol.name,
+        protocol_name=opts.protocol,
         out_root=opts.results,
         cache_dir=opts.cache_dir,
         log=opts.log,
@@ -287,6 +297,6 @@ def draw_pictures(records: list[dict], protocol: Protocol, out: Path, count: int
     )[:count]
     for eid in chosen:
         e = episodes[eid]
-        scene = load_scene(e.scene, cache_dir)
+        scene = load_scene(protocol.scene_source(e.scene), cache_dir)
         run = load_map_run(scene, protocol.sensor, cache_dir=cache_dir)
         trajectories_picture(scene, run, by_episode[eid], e.goal_position).save(out / f"{eid}.png")

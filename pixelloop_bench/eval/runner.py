@@ -161,9 +161,9 @@ class EpisodeRunner:
             return
         self.close()
         sensor = self.protocol.sensor
-        self.scene = load_scene(scene_name, self.cache_dir)
+        self.scene = load_scene(self.protocol.scene_source(scene_name), self.cache_dir)
         self.run = load_map_run(
-            self.scene, sensor, RouteConfig.for_split(self.scene.split), self.cache_dir
+            self.scene, sensor, RouteConfig.for_scene(self.scene), self.cache_dir
         )
         self.env = PixelLoopNavEnv(
             self.scene,

@@ -146,9 +146,11 @@ def write_loop_report(
     out_root: str | Path = "results",
     cache_dir: str | Path | None = None,
     detected_params: dict | None = None,
+    scene_sources: dict[str, str] | None = None,
 ) -> Path:
     """Loop quality of every source on `scenes`: results/<run_id>/loops.csv, loops.md and a
-    picture per scene in loops/<scene>.png. Returns the run's result folder."""
+    picture per scene in loops/<scene>.png (`scene_sources`: spec files of scenes outside
+    envs/). Returns the run's result folder."""
     from pixelloop_bench.loops.pictures import loop_picture
 
     out = Path(out_root) / run_id
@@ -159,7 +161,7 @@ def write_loop_report(
     }
     rows: list[QualityRow] = []
     for name in scenes:
-        scene = load_scene(name, cache_dir)
+        scene = load_scene((scene_sources or {}).get(name, name), cache_dir)
         run = load_map_run(scene, sensor, cache_dir=cache_dir)
         loops = {k: loops_for_run(s, run, cache_dir) for k, s in sources.items()}
         scene_rows, masks = scene_quality(name, run, loops, depth_name)

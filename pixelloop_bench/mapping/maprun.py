@@ -123,5 +123,5 @@ def load_map_run(
 ) -> MapRun:
     """The scene's mapping run for these sensor settings, recorded into the cache if needed."""
     sensor = sensor or SensorSettings()
-    config = config or RouteConfig.for_split(scene.split)
+    config = config or RouteConfig.for_scene(scene)
     return MapRun(ensure_run(scene, config, sensor, cache_root(cache_dir)))

@@ -9,6 +9,7 @@ environment's kinematics and is checked collision-free; some targets end with a 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -23,6 +24,21 @@ from pixelloop_bench.sim.pursuit import PurePursuit
 
 class RouteError(RuntimeError):
     """The planner could not meet the route's constraints."""
+
+
+# A user scene this large (navigable m^2) or larger gets the benchmark's route; a smaller one
+# gets targets scaled down with its area, but never below the tiny CI scenes' (FLOORS).
+REFERENCE_AREA = 150.0
+SCALED = ("min_length", "max_length", "min_frames", "max_frames")
+SCALED_COUNTS = ("min_subtrajectories", "min_revisits")
+FLOORS = dict(
+    min_length=10.0,
+    max_length=35.0,
+    min_frames=30,
+    max_frames=140,
+    min_subtrajectories=2,
+    min_revisits=2,
+)
 
 
 @dataclass(frozen=True)
@@ -67,6 +83,34 @@ class RouteConfig:
             )
             return cls(**{**base, **overrides})
         return cls(**overrides)
+
+    @classmethod
+    def for_scene(cls, scene: Scene, **overrides) -> RouteConfig:
+        """The route of a scene: the benchmark's for its own splits, the CI one for the tiny
+        scenes, and for a user's scene targets scaled with its navigable area (see
+        `scaled_targets`); the spec's `route:` block and `overrides` come last."""
+        if scene.split == "user":
+            base = scaled_targets(scene.navgrid.area())
+        else:
+            base = dataclasses.asdict(cls.for_split(scene.split))
+        try:
+            return cls(**{**base, **scene.route_overrides, **overrides})
+        except ValueError as exc:
+            raise ValueError(f"scene {scene.name}: route: {exc}") from exc
+
+
+def scaled_targets(area: float) -> dict:
+    """The benchmark route's length, frame, sub-trajectory and revisit targets scaled by
+    area / REFERENCE_AREA (at most 1), each at least its FLOORS value."""
+    bench = RouteConfig()
+    scale = min(1.0, max(area, 0.0) / REFERENCE_AREA)
+    out = dataclasses.asdict(bench)
+    for name in SCALED:
+        value = getattr(bench, name) * scale
+        out[name] = max(FLOORS[name], round(value) if name.endswith("frames") else value)
+    for name in SCALED_COUNTS:
+        out[name] = max(FLOORS[name], round(getattr(bench, name) * scale))
+    return out
 
 
 @dataclass(frozen=True)
@@ -118,7 +162,11 @@ def plan_route(scene: Scene, config: RouteConfig) -> Route:
             continue
         route.stats["attempt"] = attempt
         return route
-    raise RouteError(f"{scene.name}: no route met the constraints:\n  " + "\n  ".join(failures))
+    raise RouteError(
+        f"{scene.name}: no mapping route met the constraints in {config.attempts} tries "
+        f"(first: {failures[0].partition(': ')[2]}); set the targets in the scene spec's "
+        "`route:` block"
+    )
 
 
 class _Planner:

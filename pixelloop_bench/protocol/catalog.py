@@ -67,21 +67,46 @@ def build_protocol(name: str, cache_dir=None, sensor: SensorSettings | None = No
     if name not in PROTOCOLS:
         raise ValueError(f"unknown protocol {name!r}; known: {', '.join(PROTOCOLS)}")
     cfg, splits, _ = PROTOCOLS[name]
+    scenes = [n for split in splits for n in list_scenes(split)]
+    return protocol_for_scenes(scenes, cfg, cache_dir, sensor)
+
+
+def protocol_for_scenes(
+    scenes: list[str],
+    cfg: ProtocolConfig,
+    cache_dir=None,
+    sensor: SensorSettings | None = None,
+) -> Protocol:
+    """A protocol over any scenes (names in envs/ or spec files), deterministic from cfg;
+    spec files are recorded in the protocol so that `eval` finds their scenes."""
     sensor = sensor or SensorSettings()
     pairs = []
     route_configs = {}
-    for scene_name in [n for split in splits for n in list_scenes(split)]:
-        scene = load_scene(scene_name, cache_dir)
-        route = RouteConfig.for_split(scene.split)
+    specs = {}
+    for source in scenes:
+        scene = load_scene(source, cache_dir)
+        if scene.name in route_configs:
+            raise ValueError(f"scene {scene.name!r} is given twice")
+        if Path(source).suffix in (".yaml", ".yml"):
+            specs[scene.name] = str(Path(source).resolve())
+        route = RouteConfig.for_scene(scene)
         pairs.append((scene, load_map_run(scene, sensor, route, cache_dir)))
-        route_configs[scene_name] = to_plain(route)
+        route_configs[scene.name] = to_plain(route)
     episodes = make_episodes(pairs, cfg)
     generator = {
         "config": to_plain(cfg),
         "route_configs": route_configs,
         "scene_keys": {s.name: s.key for s, _ in pairs},
     }
-    return Protocol(cfg.name, sensor, cfg.success_radius, cfg.max_steps, tuple(episodes), generator)
+    return Protocol(
+        cfg.name,
+        sensor,
+        cfg.success_radius,
+        cfg.max_steps,
+        tuple(episodes),
+        generator,
+        scene_specs=specs,
+    )
 
 
 def protocol_summary(protocol: Protocol) -> list[dict]:

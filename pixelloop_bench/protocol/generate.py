@@ -21,6 +21,7 @@ from pixelloop_bench.sim.camera import backproject, transform
 
 GOAL_SNAP = 0.3  # metres the floor point seen at the goal pixel may be off the grid
 GOAL_CLEARANCE = 0.25  # metres from obstacles: goals stand in open floor, not against walls
+FLOOR_TOLERANCE = 0.05  # metres a mesh's floor point may lie off the grid's ground height
 
 
 @dataclass(frozen=True)
@@ -53,7 +54,10 @@ def goal_pixel(scene: Scene, run: MapRun, i: int, depth_range: tuple[float, floa
     floor_ids = np.array([b["category"] == "floor" for b in scene.bodies] + [False])
     world = transform(run.poses[i], backproject(depth, intr))
     ok = np.isfinite(depth) & (depth >= depth_range[0]) & (depth <= depth_range[1])
-    ok &= floor_ids[np.where(inst >= 0, inst, -1)]
+    if floor_ids.any():
+        ok &= floor_ids[np.where(inst >= 0, inst, -1)]
+    else:  # an imported mesh names no floor: the surface at the navigation grid's ground
+        ok &= np.abs(world[..., 2] - scene.navgrid.ground_z) <= FLOOR_TOLERANCE
     h, w = depth.shape
     v, u = np.mgrid[0:h, 0:w]
     ok &= v >= h // 2

@@ -4,10 +4,12 @@ and field that are wrong."""
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from pixelloop_bench.io import atomic_write_text
+from pixelloop_bench.paths import project_file
 from pixelloop_bench.sim.camera import SensorSettings
 
 SCHEMA_VERSION = 1
@@ -48,11 +50,20 @@ class Protocol:
     episodes: tuple[Episode, ...]
     generator: dict = field(default_factory=dict)
     schema_version: int = SCHEMA_VERSION
+    # scene name -> spec file, for scenes that are not in the benchmark's envs/ (absolute
+    # here; stored relative to the protocol file)
+    scene_specs: dict = field(default_factory=dict)
 
     def scenes(self) -> list[str]:
         return sorted({e.scene for e in self.episodes})
 
-    def to_json(self) -> str:
+    def scene_source(self, name: str) -> str:
+        """What `load_scene` takes for one of the protocol's scenes: its spec file, or its
+        name in envs/."""
+        return self.scene_specs.get(name, name)
+
+    def to_json(self, folder: str | Path | None = None) -> str:
+        """The file's text; spec paths relative to `folder` (the file's own) where given."""
         data = {
             "protocol": self.name,
             "schema_version": self.schema_version,
@@ -62,10 +73,16 @@ class Protocol:
             "generator": self.generator,
             "episodes": [asdict(e) for e in self.episodes],
         }
+        if self.scene_specs:
+            data["scene_specs"] = {
+                name: os.path.relpath(spec, folder) if folder is not None else str(spec)
+                for name, spec in self.scene_specs.items()
+            }
         return json.dumps(data, indent=1, sort_keys=True) + "\n"
 
     def save(self, path: str | Path) -> None:
-        atomic_write_text(path, self.to_json())
+        path = Path(path)
+        atomic_write_text(path, self.to_json(path.resolve().parent))
 
 
 _EPISODE_TYPES = {
@@ -84,8 +101,9 @@ _EPISODE_TYPES = {
 
 
 def load_protocol(path: str | Path) -> Protocol:
-    """Read a protocol file, checking its schema; ProtocolError names what is wrong."""
-    path = Path(path)
+    """Read a protocol file (relative to the working directory or to the checkout), checking
+    its schema; ProtocolError names what is wrong."""
+    path = project_file(path)
     try:
         data = json.loads(path.read_text())
     except OSError as exc:
@@ -111,6 +129,10 @@ def load_protocol(path: str | Path) -> Protocol:
     if len(set(ids)) != len(ids):
         dup = sorted({i for i in ids if ids.count(i) > 1})
         raise ProtocolError(f"{path}: duplicate episode ids {dup}")
+    specs = data.get("scene_specs", {})
+    if not isinstance(specs, dict) or not all(isinstance(v, str) for v in specs.values()):
+        raise ProtocolError(f"{path}: field 'scene_specs': expected a mapping of scene to file")
+    specs = {name: str((path.resolve().parent / spec).resolve()) for name, spec in specs.items()}
     return Protocol(
         data["protocol"],
         sensor,
@@ -119,6 +141,7 @@ def load_protocol(path: str | Path) -> Protocol:
         episodes,
         data.get("generator", {}),
         version,
+        specs,
     )
 
 

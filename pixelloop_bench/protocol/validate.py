@@ -27,7 +27,7 @@ def validate_protocol(protocol: Protocol, cache_dir=None) -> tuple[list[str], li
         where = f"episodes[{k}] ({ep.id})"
         if ep.scene not in scenes:
             try:
-                scenes[ep.scene] = load_scene(ep.scene, cache_dir)
+                scenes[ep.scene] = load_scene(protocol.scene_source(ep.scene), cache_dir)
             except ConfigError as exc:
                 scenes[ep.scene] = None
                 errors.append(f"{where}: field 'scene': {exc}")

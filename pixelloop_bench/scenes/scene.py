@@ -21,6 +21,8 @@ from pixelloop_bench.sim.renderer import RenderBody
 class Scene:
     root: Path
     manifest: dict = field(repr=False)
+    # the spec's `route:` block (mapping-route targets); not part of the built scene
+    route_overrides: dict = field(default_factory=dict)
 
     @classmethod
     def open(cls, root: str | Path) -> Scene:
@@ -83,7 +85,9 @@ def resolve_spec(name_or_path: str | Path) -> SceneSpec:
 def load_scene(name_or_path: str | Path | SceneSpec, cache_dir: str | Path | None = None) -> Scene:
     """Open a scene, building it into the cache first if needed."""
     spec = name_or_path if isinstance(name_or_path, SceneSpec) else resolve_spec(name_or_path)
-    return Scene.open(ensure_built(spec, cache_root(cache_dir)))
+    scene = Scene.open(ensure_built(spec, cache_root(cache_dir)))
+    scene.route_overrides = spec.route.overrides()
+    return scene
 
 
 def list_scenes(split: str | None = None) -> list[str]:

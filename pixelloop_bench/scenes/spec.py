@@ -136,6 +136,38 @@ class NavSpec:
 
 
 @dataclass(frozen=True)
+class RouteSpec:
+    """Targets of the scene's mapping route that replace the ones derived from its size (see
+    `RouteConfig.for_scene`); a field left out keeps the derived value."""
+
+    seed: int | None = None
+    min_length: float | None = None  # metres
+    max_length: float | None = None
+    min_frames: int | None = None
+    max_frames: int | None = None
+    min_subtrajectories: int | None = None
+    min_revisits: int | None = None
+    coverage_radius: float | None = None  # metres a frame's place covers
+    min_coverage: float | None = None  # share of the navigable floor within that radius
+
+    def __post_init__(self) -> None:
+        for name in ("min_length", "max_length", "min_frames", "max_frames", "coverage_radius"):
+            value = getattr(self, name)
+            if value is not None and not value > 0:
+                raise ValueError(f"{name} must be > 0, got {value}")
+        for name in ("min_subtrajectories", "min_revisits"):
+            value = getattr(self, name)
+            if value is not None and value < 0:
+                raise ValueError(f"{name} must be >= 0, got {value}")
+        if self.min_coverage is not None and not 0 < self.min_coverage <= 1:
+            raise ValueError(f"min_coverage must be in (0, 1], got {self.min_coverage}")
+
+    def overrides(self) -> dict:
+        """The fields the spec sets."""
+        return {k: v for k, v in to_plain(self).items() if v is not None}
+
+
+@dataclass(frozen=True)
 class SceneSpec:
     """One scene: procedural (seed + layout) or an imported mesh."""
 
@@ -148,6 +180,7 @@ class SceneSpec:
     appearance: AppearanceSpec = field(default_factory=AppearanceSpec)
     mesh: MeshSpec | None = None
     nav: NavSpec = field(default_factory=NavSpec)
+    route: RouteSpec = field(default_factory=RouteSpec)  # the mapping route's targets
     description: str = ""
 
     def __post_init__(self) -> None:
@@ -161,6 +194,7 @@ class SceneSpec:
     def content_hash(self, generator_version: str) -> str:
         """Hash of everything that determines the built scene."""
         plain = to_plain(self)
+        del plain["route"]  # shapes the mapping run (keyed by its own settings), not the scene
         if self.mesh is not None:  # the file's content, not where it happens to lie
             plain["mesh"]["path"] = hashlib.sha256(Path(self.mesh.path).read_bytes()).hexdigest()
         payload = json.dumps({"spec": plain, "generator": generator_version}, sort_keys=True)
