@@ -8,7 +8,8 @@ from pixelloop_bench.cli import build_parser, main
 
 COMMANDS = {
     "scenes", "scene-pictures", "map-run", "make-protocol", "validate", "protocol-pictures",
-    "oracle", "loops", "matching", "costmap-mae", "eval", "tables", "strip", "diagnose", "smoke",
+    "oracle", "loops", "matching", "costmap-mae", "eval", "tables", "report", "strip", "diagnose",
+    "smoke",
     "bench",
 }  # fmt: skip
 

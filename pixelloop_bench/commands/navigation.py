@@ -225,6 +225,25 @@ def cmd_tables(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_report(args: argparse.Namespace) -> int:
+    """Rebuild a run's report.md and its plots from its episodes.jsonl."""
+    from pixelloop_bench.eval.nav_report import records_title
+    from pixelloop_bench.eval.run_report import headline_table, write_report
+    from pixelloop_bench.eval.runner import load_records
+
+    run = Path(args.run)
+    path = run / "episodes.jsonl"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no episode records (expected a run folder of eval)")
+    records = load_records(path)
+    if not records:
+        raise ValueError(f"{path}: no episode records in the file")
+    report = write_report(run, records, args.title or records_title(records))
+    print(headline_table(records).to_string(index=False))
+    print(f"report: {report}")
+    return 0
+
+
 def register(sub) -> None:
     """Add these commands to the `pixelloop-bench` sub-parsers."""
     p = sub.add_parser("eval", help="the full benchmark: tables I and II")
@@ -257,6 +276,11 @@ def register(sub) -> None:
     p.add_argument("run", help="a run folder, results/<run-id>/, holding episodes.jsonl")
     p.add_argument("--title", default=None, help="the tables' title (default: from records)")
     p.set_defaults(func=cmd_tables)
+
+    p = sub.add_parser("report", help="rebuild a run's report.md and plots from its records")
+    p.add_argument("run", help="a run folder, results/<run-id>/, holding episodes.jsonl")
+    p.add_argument("--title", default=None, help="the report's title (default: from records)")
+    p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("strip", help="what an agent saw along one episode (costmap strips)")
     _one_episode_args(p, "episodes/protocol-73.json", "bench_0-g1-s2", "none,detected")

@@ -1,13 +1,14 @@
 """The navigation tables (paper Table II) from episode records, as data frames: rows agent x
 loop source, columns SR, SPL-S, SPL-A, SSPL (x 100), for all episodes and for the shortcut
-episodes (detour ratio >= 2), each success rate with its 95 % interval; the gain of every loop
-source over no loops, paired by episode; the spread over seeds; the speed per stage.
-`nav_report` writes them to nav.md and csv files."""
+episodes (detour ratio >= 2), each success rate with its 95 % Wilson interval and SPL-A with
+its bootstrap interval; the gain of every loop source over no loops, paired by episode; the
+spread over seeds; the speed per stage. `nav_report` writes them to nav.md and csv files."""
 
 from __future__ import annotations
 
 from collections.abc import Iterable
 
+import numpy as np
 import pandas as pd
 
 from pixelloop_bench.eval import metrics
@@ -80,6 +81,8 @@ def nav_table(records: Iterable[dict], shortcut_only: bool = False) -> pd.DataFr
         opts = dict(zip(GROUP, key, strict=True))
         agg = metrics.aggregate(group.to_dict("records"))
         low, high = success_interval(int(group["success"].sum()), len(group))
+        spl = 100.0 * group["spl"].to_numpy(float)
+        _, spl_low, spl_high = paired_difference(spl, np.zeros_like(spl))
         rows.append(
             {
                 **_configuration(opts),
@@ -87,6 +90,8 @@ def nav_table(records: Iterable[dict], shortcut_only: bool = False) -> pd.DataFr
                 **agg,
                 "SR_low": 100.0 * low,
                 "SR_high": 100.0 * high,
+                "SPL-A_low": spl_low,
+                "SPL-A_high": spl_high,
                 "errors": int(group["error"].notna().sum()),
                 "steps_median": float(group["steps"].median()),
             }

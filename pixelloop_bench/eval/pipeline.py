@@ -17,12 +17,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pixelloop_bench.agents.registry import AgentSpec, load_agent_spec
+from pixelloop_bench.eval.run_report import PROVENANCE, headline_table, provenance, write_report
 from pixelloop_bench.eval.runner import (
     config_key,
     load_records,
     map_in_workers,
     run_sweep,
 )
+from pixelloop_bench.io import atomic_write_text
 from pixelloop_bench.protocol.schema import Protocol, load_protocol
 
 DEFAULT_LOOPS = ("none", "gt-covisibility", "detected")
@@ -165,6 +167,7 @@ def run_eval(opts: EvalOptions) -> Path:
     out = Path(opts.results) / run_id
     out.mkdir(parents=True, exist_ok=True)
     timings: dict[str, float] = {}
+    atomic_write_text(out / PROVENANCE, json.dumps(provenance(), indent=1) + "\n")
 
     t0 = time.perf_counter()
     log(f"\n== loops, maps and goal plans ({len(scenes)} scenes, {opts.workers} workers) ==")
@@ -221,12 +224,12 @@ def run_eval(opts: EvalOptions) -> Path:
         log(f"written to {out / 'costmap_mae.md'}")
         timings["costmap_mae_s"] = time.perf_counter() - t0
 
-    from pixelloop_bench.io import atomic_write_text
-
     summary = {"this_invocation_s": timings, "episodes_wall_s": episode_seconds(records)}
     atomic_write_text(out / "timings.json", json.dumps(summary, indent=1))
     written = [out / n for n in ("nav.md", "costmap_mae.md", "loops.md") if (out / n).exists()]
     log(f"\ntables: {', '.join(str(p) for p in written)}")
+    report = write_report(out, records, title)
+    log(f"\n{headline_table(records).to_string(index=False)}\n\nreport: {report}")
     return out
 
 
