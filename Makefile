@@ -17,7 +17,7 @@ setup:
 	@$(BIN)/python -c "import torch, pixelloop_bench; print('torch', torch.__version__, '- pixelloop_bench', pixelloop_bench.__version__)"
 
 test:
-	$(BIN)/pytest -q
+	$(BIN)/pytest -q --durations=15
 
 smoke:
 	$(RUN) smoke

@@ -38,11 +38,14 @@ from pixelloop_bench.perception.types import Matches, View
 
 @dataclass(frozen=True)
 class LocalizerConfig:
+    """How the live image is localized against the map run: a window around the last
+    reference while tracking, a global search by place descriptor when lost."""
+
     window: int = 3  # frames either side of the last reference
-    max_window: int = 24
+    max_window: int = 24  # frames either side once widened after failures
     verify: int = 3  # candidates matched per step while tracking
     retrieve: int = 8  # candidates matched at a global search
-    min_matches: int = 12
+    min_matches: int = 12  # verified matches that make a frame the reference
     lost_after: int = 4  # failed steps before a global search
     global_every: int = 4  # while lost, one global search per this many perceptions (the
     # others search the widened window: a global search matches `retrieve` frames)

@@ -28,14 +28,14 @@ class AgentSpec:
 
     name: str  # label in the tables
     agent: str  # a registered name or "package.module:Class"
-    params: dict[str, Any] = field(default_factory=dict)
-    loop_source: str = "none"
-    matcher: str = "classical"
-    depth: str = "noisy"
+    params: dict[str, Any] = field(default_factory=dict)  # the agent class's settings
+    loop_source: str = "none"  # none, gt-covisibility, detected or file:PATH
+    matcher: str = "classical"  # classical, gt (ground truth) or module:Class
+    depth: str = "noisy"  # noisy, or gt (ground truth)
     localization: str = "visual"  # visual | oracle (nearest map poses: an ablation)
     privileged: bool = False  # ground-truth pose and geodesic oracle (the oracle agent only)
     seed: int = 0  # the draws of the live depth noise and of RANSAC (a rerun with new draws)
-    description: str = ""
+    description: str = ""  # free text
 
     def __post_init__(self) -> None:
         if self.localization not in ("visual", "oracle"):

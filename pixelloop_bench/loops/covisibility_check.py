@@ -30,11 +30,11 @@ class CheckParams:
     ratio: float = 0.9  # Lowe's ratio test
     min_inliers: int = 8  # PnP inliers for a pose to count
     reprojection_px: float = 2.0  # RANSAC threshold at 160 px width, scaled with the image
-    ransac_iterations: int = 200
+    ransac_iterations: int = 200  # RANSAC draws
     depth_tolerance: float = 0.02  # relative depth agreement (noise is ~1 % at 4 m)
     lateral_tolerance: float = 0.01  # metres across the viewing ray (the oracle's 1 cm); 0: off
-    min_depth: float = 0.2
-    max_depth: float = 8.0
+    min_depth: float = 0.2  # metres: depths used
+    max_depth: float = 8.0  # metres: depths used
 
     def __post_init__(self) -> None:
         if not 0 < self.ratio <= 1:

@@ -66,25 +66,25 @@ COVISIBILITY_THRESHOLD = 0.1
 class DetectedParams:
     """Knobs of the detector (all recorded in the sidecar and the cache key)."""
 
-    similarity_threshold: float = SIMILARITY_THRESHOLD
-    covisibility_threshold: float = COVISIBILITY_THRESHOLD
+    similarity_threshold: float = SIMILARITY_THRESHOLD  # sequence-descriptor cosine to verify
+    covisibility_threshold: float = COVISIBILITY_THRESHOLD  # covisible share kept, both ways
     window: int = 5  # frames pooled into one sequence descriptor (odd)
     exclusion_radius: int = 3  # candidates need |i - j| > exclusion_radius
-    suppression_radius: int = 3
-    max_per_image: int = 3
+    suppression_radius: int = 3  # frames: no two loops this near each other
+    max_per_image: int = 3  # loops per frame at most
     max_candidates: int = 1500  # most similar candidates verified per run
     odometry_gap: int = 8  # also verify j - i <= odometry_gap by chained odometry (0: off)
     depth: str = "noisy"  # sensor-depth model (perception registry name)
-    max_keypoints: int = 800
-    contrast_threshold: float = 0.01
-    ratio: float = 0.9
-    min_inliers: int = 8
-    reprojection_px: float = 2.0
-    ransac_iterations: int = 200
-    depth_tolerance: float = 0.02
+    max_keypoints: int = 800  # SIFT keypoints per frame
+    contrast_threshold: float = 0.01  # SIFT contrast threshold
+    ratio: float = 0.9  # nearest-neighbour ratio test
+    min_inliers: int = 8  # RANSAC inliers to accept a pair
+    reprojection_px: float = 2.0  # RANSAC inlier threshold
+    ransac_iterations: int = 200  # RANSAC draws
+    depth_tolerance: float = 0.02  # relative depth agreement of a point
     lateral_tolerance: float = 0.01  # the oracle's 1 cm, across the viewing ray
-    min_depth: float = 0.2
-    max_depth: float = 8.0
+    min_depth: float = 0.2  # metres: depths used
+    max_depth: float = 8.0  # metres: depths used
 
     def __post_init__(self) -> None:
         if not -1.0 <= self.similarity_threshold <= 1.0:

@@ -37,13 +37,13 @@ class CovisibilityParams:
 
     min_gap: int = 3  # candidates need |i - j| > min_gap
     max_translation: float = 1.0  # metres between the two cameras
-    max_rotation_deg: float = 90.0
-    min_depth: float = 0.1
-    max_depth: float = 10.0
+    max_rotation_deg: float = 90.0  # degrees between the two cameras
+    min_depth: float = 0.1  # metres: depths used
+    max_depth: float = 10.0  # metres: depths used
     tolerance: float = 0.01  # metres, 3D distance of a common point
     min_common: int = 1000  # at 320x240, scaled with the pixel count
-    suppression_radius: int = 3
-    max_per_image: int = 3
+    suppression_radius: int = 3  # frames: no two loops this near
+    max_per_image: int = 3  # loops per frame at most
 
     def __post_init__(self) -> None:
         if self.min_gap < 0 or self.suppression_radius < 0:

@@ -45,22 +45,22 @@ FLOORS = dict(
 class RouteConfig:
     """What a mapping route must achieve; defaults are the benchmark's."""
 
-    seed: int = 0
+    seed: int = 0  # planner seed (tries derive their own)
     frame_spacing: float = 0.3  # metres driven between frames
     frame_turn: float = 0.5  # radians turned between frames (look-arounds)
-    min_length: float = 85.0
-    max_length: float = 120.0
-    min_frames: int = 300
-    max_frames: int = 400
-    coverage_radius: float = 2.0
-    min_coverage: float = 0.92
-    min_subtrajectories: int = 4
-    min_revisits: int = 6
-    revisit_radius: float = 1.0
+    min_length: float = 85.0  # metres driven
+    max_length: float = 120.0  # metres driven
+    min_frames: int = 300  # frames recorded
+    max_frames: int = 400  # frames recorded
+    coverage_radius: float = 2.0  # metres a driven place covers
+    min_coverage: float = 0.92  # share of the floor covered
+    min_subtrajectories: int = 4  # legs of the route
+    min_revisits: int = 6  # revisit events
+    revisit_radius: float = 1.0  # metres: a frame this near an earlier one revisits it
     revisit_gap: int = 10  # frames between a place and its revisit
-    look_around_prob: float = 0.25
-    target_clearance: float = 0.3
-    max_steps: int = 20000
+    look_around_prob: float = 0.25  # chance a leg ends with a look-around
+    target_clearance: float = 0.3  # metres from walls
+    max_steps: int = 20000  # planner steps before giving up
     attempts: int = 12  # planning tries (seeds derived from `seed`) before giving up
 
     def __post_init__(self) -> None:

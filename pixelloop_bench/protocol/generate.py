@@ -26,18 +26,18 @@ FLOOR_TOLERANCE = 0.05  # metres a mesh's floor point may lie off the grid's gro
 
 @dataclass(frozen=True)
 class ProtocolConfig:
-    name: str
-    seed: int = 0
-    goals_per_scene: int = 3
+    name: str  # the protocol's name in records and tables
+    seed: int = 0  # generator seed
+    goals_per_scene: int = 3  # goal frames per scene
     starts_per_goal: tuple[int, int] = (3, 5)  # allowed range per goal
-    total_episodes: int = 73
-    d0_range: tuple[float, float] = (3.0, 20.0)
+    total_episodes: int = 73  # episodes over all scenes
+    d0_range: tuple[float, float] = (3.0, 20.0)  # geodesic start-to-goal metres
     shortcut_share: float = 0.5  # of each goal's starts, at detour ratio >= 2
     min_goal_separation: float = 4.0  # geodesic metres between goals of a scene
     min_start_separation: float = 1.0  # metres between starts of a goal
     goal_depth: tuple[float, float] = (1.0, 3.0)  # distance of the seen floor point
-    max_steps: int = 750
-    success_radius: float = 0.5
+    max_steps: int = 750  # steps per episode
+    success_radius: float = 0.5  # metres (geodesic) from the goal
 
     def to_dict(self) -> dict:
         from dataclasses import asdict

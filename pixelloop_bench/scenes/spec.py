@@ -35,16 +35,16 @@ def _check_range(name: str, pair: tuple[float, float], low: float = 0.0) -> None
 class LayoutSpec:
     """Floor plan of a procedural building: rooms split from a footprint, doors, corridors."""
 
-    footprint: tuple[float, float]
-    corridor: Literal["none", "straight", "L"] = "straight"
-    corridor_width: float = 1.4
-    min_room: float = 2.4
-    max_room: float = 5.5
-    wall_height: float = 2.7
-    wall_thickness: float = 0.12
-    door_width: tuple[float, float] = (0.9, 1.2)
-    door_height: float = 2.1
-    min_cycles: int = 2
+    footprint: tuple[float, float]  # [x, y] metres of the building
+    corridor: Literal["none", "straight", "L"] = "straight"  # none, straight or L
+    corridor_width: float = 1.4  # metres
+    min_room: float = 2.4  # metres, the smallest room side
+    max_room: float = 5.5  # metres; larger rooms are split
+    wall_height: float = 2.7  # metres
+    wall_thickness: float = 0.12  # metres
+    door_width: tuple[float, float] = (0.9, 1.2)  # [min, max] metres
+    door_height: float = 2.1  # metres
+    min_cycles: int = 2  # independent cycles of the room graph (loops to close)
 
     def __post_init__(self) -> None:
         if min(self.footprint) <= 0:
@@ -71,10 +71,10 @@ class LayoutSpec:
 class FurnitureSpec:
     """How many pieces to place, of which shapes, and how often a model is repeated."""
 
-    per_room: tuple[int, int] = (1, 4)
-    min_total: int = 0
-    shapes: tuple[str, ...] = FURNITURE_SHAPES
-    repeat_prob: float = 0.35
+    per_room: tuple[int, int] = (1, 4)  # [min, max] pieces per room
+    min_total: int = 0  # pieces in the scene
+    shapes: tuple[str, ...] = FURNITURE_SHAPES  # the shapes drawn from
+    repeat_prob: float = 0.35  # chance a piece repeats an earlier model
 
     def __post_init__(self) -> None:
         if not 0 <= self.per_room[0] <= self.per_room[1]:
@@ -94,9 +94,9 @@ class FurnitureSpec:
 class AppearanceSpec:
     """Texture scale and the share of rooms that reuse another room's wall style (aliasing)."""
 
-    texel_size: float = 0.015
-    shared_style_prob: float = 0.3
-    decals: bool = True
+    texel_size: float = 0.015  # metres per texel, never stretched
+    shared_style_prob: float = 0.3  # chance a room reuses another room's wall style
+    decals: bool = True  # posters, signs and marks on walls
 
     def __post_init__(self) -> None:
         if not 0.002 <= self.texel_size <= 0.1:
@@ -109,10 +109,10 @@ class AppearanceSpec:
 class MeshSpec:
     """A user mesh (.obj, .glb, .ply) turned into a scene."""
 
-    path: str
+    path: str  # .obj, .glb, .gltf or .ply, relative to the spec file
     units: float = 1.0  # metres per mesh unit (0.01 for a mesh in centimetres)
-    up_axis: Literal["z", "y", "-y", "x", "-x", "-z"] = "z"
-    ground_height: float | None = None
+    up_axis: Literal["z", "y", "-y", "x", "-x", "-z"] = "z"  # the mesh's up axis
+    ground_height: float | None = None  # null: the lowest large upward level
 
     def __post_init__(self) -> None:
         if not self.units > 0:
@@ -125,9 +125,9 @@ class MeshSpec:
 class NavSpec:
     """Navigation grid settings (Habitat's default agent: radius 0.1 m, height 1.5 m)."""
 
-    cell_size: float = 0.05
-    agent_radius: float = 0.1
-    agent_height: float = 1.5
+    cell_size: float = 0.05  # metres per grid cell
+    agent_radius: float = 0.1  # metres
+    agent_height: float = 1.5  # metres; obstacles below this height block
 
     def __post_init__(self) -> None:
         for name in ("cell_size", "agent_radius", "agent_height"):
@@ -140,13 +140,13 @@ class RouteSpec:
     """Targets of the scene's mapping route that replace the ones derived from its size (see
     `RouteConfig.for_scene`); a field left out keeps the derived value."""
 
-    seed: int | None = None
+    seed: int | None = None  # the route planner's seed
     min_length: float | None = None  # metres
-    max_length: float | None = None
-    min_frames: int | None = None
-    max_frames: int | None = None
-    min_subtrajectories: int | None = None
-    min_revisits: int | None = None
+    max_length: float | None = None  # metres
+    min_frames: int | None = None  # frames recorded
+    max_frames: int | None = None  # frames recorded
+    min_subtrajectories: int | None = None  # legs of the route
+    min_revisits: int | None = None  # places passed again (revisit events)
     coverage_radius: float | None = None  # metres a frame's place covers
     min_coverage: float | None = None  # share of the navigable floor within that radius
 
@@ -171,17 +171,17 @@ class RouteSpec:
 class SceneSpec:
     """One scene: procedural (seed + layout) or an imported mesh."""
 
-    name: str
-    split: Split
-    seed: int = 0
-    kind: Literal["procedural", "mesh"] = "procedural"
-    layout: LayoutSpec | None = None
-    furniture: FurnitureSpec = field(default_factory=FurnitureSpec)
-    appearance: AppearanceSpec = field(default_factory=AppearanceSpec)
-    mesh: MeshSpec | None = None
-    nav: NavSpec = field(default_factory=NavSpec)
+    name: str  # letters, digits, _ or -; names the cache folder and the tables' rows
+    split: Split  # benchmark, validation, train, smoke or user (your own)
+    seed: int = 0  # the generator's seed (procedural scenes)
+    kind: Literal["procedural", "mesh"] = "procedural"  # procedural or mesh
+    layout: LayoutSpec | None = None  # the floor plan (procedural)
+    furniture: FurnitureSpec = field(default_factory=FurnitureSpec)  # pieces (procedural)
+    appearance: AppearanceSpec = field(default_factory=AppearanceSpec)  # textures (procedural)
+    mesh: MeshSpec | None = None  # the mesh file (kind: mesh)
+    nav: NavSpec = field(default_factory=NavSpec)  # navigation grid
     route: RouteSpec = field(default_factory=RouteSpec)  # the mapping route's targets
-    description: str = ""
+    description: str = ""  # free text
 
     def __post_init__(self) -> None:
         if not self.name or not all(c.isalnum() or c in "_-" for c in self.name):
