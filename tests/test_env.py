@@ -174,3 +174,30 @@ def test_odometry_reports_the_step_in_the_robot_frame(env, tiny_scene):
     assert turn == pytest.approx(0.1, abs=1e-6)
     assert math.hypot(fwd, left) == pytest.approx(0.05, abs=1e-6)
     assert math.atan2(left, fwd) == pytest.approx(0.05, abs=1e-5)  # moved along the mean heading
+
+
+def test_out_of_range_actions_are_clipped_and_counted(env, tiny_scene):
+    start = tiny_scene.oracle.sample_navigable(np.random.default_rng(5))
+    _, info = env.reset(options={"start": (start[0], start[1], 0.0), "goal": start})
+    assert info["clipped_steps"] == 0
+    *_, info = env.step([0.02, 0.05])  # inside the box
+    assert info["clipped_steps"] == 0
+    *_, info = env.step([0.0, 0.7])  # turn beyond 0.1 rad: clipped to 0.1
+    assert info["clipped_steps"] == 1
+    assert info["pose"][2] == pytest.approx(0.15)
+    *_, info = env.step([-0.3, 0.0])  # backwards: clipped to standing still
+    assert info["clipped_steps"] == 2 and info["pose"][2] == pytest.approx(0.15)
+    _, info = env.reset(options={"start": (start[0], start[1], 0.0), "goal": start})
+    assert info["clipped_steps"] == 0  # counted per episode
+
+
+def test_step_after_close_is_a_clear_error(tiny_scene):
+    env = PixelLoopNavEnv(tiny_scene)
+    start = tiny_scene.oracle.sample_navigable(np.random.default_rng(1))
+    env.reset(options={"start": (start[0], start[1], 0.0), "goal": start})
+    env.close()
+    env.close()  # closing twice is harmless
+    with pytest.raises(RuntimeError, match="the environment is closed"):
+        env.step([0.0, 0.0])
+    with pytest.raises(RuntimeError, match="the environment is closed"):
+        env.reset()

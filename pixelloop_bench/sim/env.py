@@ -2,7 +2,8 @@
 
 Observation: rgb (H, W, 3) uint8, depth (H, W) float32 z-depth in metres (0 where nothing is
 hit), instance (H, W) int32 instance ids (-1 where nothing is hit). Action: (forward metres,
-turn radians) per step within `action_space`. The episode terminates when the geodesic
+turn radians) per step within `action_space`; actions outside it are clipped to it (the
+Gymnasium convention) and counted in `info["clipped_steps"]`. The episode terminates when the geodesic
 distance to the goal is at most the success radius, and is truncated after max_steps.
 """
 
@@ -76,6 +77,8 @@ class PixelLoopNavEnv(gymnasium.Env):
         self._state: tuple[float, float, float] | None = None
         self._goal: np.ndarray | None = None
         self._steps = 0
+        self._clipped = 0
+        self._closed = False
         self._frame: Frame | None = None
 
     # --- episode control ------------------------------------------------------------------
@@ -83,6 +86,7 @@ class PixelLoopNavEnv(gymnasium.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict, dict]:
+        self._check_open()
         super().reset(seed=seed)
         options = dict(options or {})
         unknown = set(options) - {"start", "goal"}
@@ -100,10 +104,14 @@ class PixelLoopNavEnv(gymnasium.Env):
                 f"goal {goal[:2].round(3).tolist()} is on island {self.oracle.island(goal)}, start "
                 f"({sx:.3f}, {sy:.3f}) on island {self.oracle.island((sx, sy))}: unreachable"
             )
-        self._state, self._goal, self._steps = start, goal, 0
+        self._state, self._goal, self._steps, self._clipped = start, goal, 0, 0
         return self._observe(np.zeros(3, np.float32)), self._info(collided=False)
 
     def step(self, action) -> tuple[dict, float, bool, bool, dict]:
+        """One action, (forward metres, turn radians). An action outside the action space is
+        clipped to it (the Gymnasium convention for a Box); `info["clipped_steps"]` counts
+        the episode's clipped steps."""
+        self._check_open()
         if self._state is None:
             raise RuntimeError("call reset() before step()")
         act = np.asarray(action, dtype=np.float64).reshape(-1)
@@ -111,6 +119,7 @@ class PixelLoopNavEnv(gymnasium.Env):
             raise ValueError(f"action must be 2 finite numbers (forward, turn), got {action!r}")
         forward = float(np.clip(act[0], 0.0, self.limits.max_forward))
         turn = float(np.clip(act[1], -self.limits.max_turn, self.limits.max_turn))
+        self._clipped += (forward, turn) != (float(act[0]), float(act[1]))
         x, y, yaw = self._state
         res = unicycle_step(self.grid, x, y, yaw, forward, turn)
         self._state = (res.x, res.y, res.yaw)
@@ -132,7 +141,13 @@ class PixelLoopNavEnv(gymnasium.Env):
         return None
 
     def close(self) -> None:
-        self.renderer.close()
+        if not self._closed:
+            self.renderer.close()
+        self._closed = True
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise RuntimeError("the environment is closed: make a new one to go on")
 
     # --- helpers ----------------------------------------------------------------------------
 
@@ -165,6 +180,7 @@ class PixelLoopNavEnv(gymnasium.Env):
             "geodesic_distance": self.oracle.geodesic_distance((x, y), self._goal),
             "collided": bool(collided),
             "steps": self._steps,
+            "clipped_steps": self._clipped,
         }
 
     def _parse_start(self, start) -> tuple[float, float, float]:
