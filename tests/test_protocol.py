@@ -70,6 +70,18 @@ def write(path: Path, protocol: Protocol, edit) -> Path:
         (lambda d: d["episodes"][0].update(start_frame="x"), "field 'start_frame': expected int"),
         (lambda d: d["episodes"][0].update(goal_pixel=[1]), "field 'goal_pixel': expected 2"),
         (lambda d: d["episodes"][2].update(id=d["episodes"][0]["id"]), "duplicate episode ids"),
+        (lambda d: d.update(success_radius=-1), "field 'success_radius': expected metres > 0"),
+        (lambda d: d.update(success_radius="abc"), "field 'success_radius': expected metres"),
+        (lambda d: d.update(max_steps=0), "field 'max_steps': expected an integer >= 1, got 0"),
+        (lambda d: d.update(max_steps=7.5), "field 'max_steps': expected an integer"),
+        (lambda d: d.update(episodes=[]), "field 'episodes': expected a non-empty list"),
+        (
+            lambda d: d["episodes"][3]["start_pose"].__setitem__(2, float("nan")),
+            r"episodes\[3\].*field 'start_pose': expected 3 finite numbers",
+        ),
+        (lambda d: d["episodes"][0].update(d0=float("inf")), "field 'd0': expected float"),
+        (lambda d: d["episodes"][0].update(d0=0.0), "field 'd0': expected a number > 0"),
+        (lambda d: d["episodes"][0].update(goal_frame=-2), "field 'goal_frame': expected a frame"),
     ],
 )
 def test_schema_errors_name_episode_and_field(tmp_path, smoke, edit, message):
@@ -103,6 +115,7 @@ def test_validation_errors_name_episode_and_field(tmp_path, smoke, cache_dir, tw
             goal_position=(5.5, 1.5, 0.0),
         ),
         "field 'scene_key'": replace(e0, scene_key="tiny_ring-0000"),
+        "field 'goal_pixel': (0, 0) of goal_frame": replace(e0, goal_pixel=(0, 0)),
     }
     for message, episode in cases.items():
         bad = replace(smoke, episodes=(episode,))

@@ -4,6 +4,7 @@ and field that are wrong."""
 from __future__ import annotations
 
 import json
+import math
 import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -124,6 +125,13 @@ def load_protocol(path: str | Path) -> Protocol:
         sensor = SensorSettings(**data["sensor"])
     except (TypeError, ValueError) as exc:
         raise ProtocolError(f"{path}: field 'sensor': {exc}") from exc
+    radius, steps = data["success_radius"], data["max_steps"]
+    if not _is(radius, float) or not math.isfinite(radius) or radius <= 0:
+        raise ProtocolError(f"{path}: field 'success_radius': expected metres > 0, got {radius!r}")
+    if not _is(steps, int) or steps < 1:
+        raise ProtocolError(f"{path}: field 'max_steps': expected an integer >= 1, got {steps!r}")
+    if not isinstance(data["episodes"], list) or not data["episodes"]:
+        raise ProtocolError(f"{path}: field 'episodes': expected a non-empty list")
     episodes = tuple(_episode(path, k, e) for k, e in enumerate(data["episodes"]))
     ids = [e.id for e in episodes]
     if len(set(ids)) != len(ids):
@@ -160,12 +168,20 @@ def _episode(path: Path, k: int, raw) -> Episode:
         if isinstance(kind, tuple):
             typ, n = kind
             ok = isinstance(value, list) and len(value) == n and all(_is(v, typ) for v in value)
-            if not ok:
-                raise ProtocolError(f"{where}: field '{name}': expected {n} numbers, got {value!r}")
+            if not ok or not all(math.isfinite(v) for v in value):
+                raise ProtocolError(
+                    f"{where}: field '{name}': expected {n} finite numbers, got {value!r}"
+                )
             value = tuple(typ(v) for v in value)
-        elif not _is(value, kind):
+        elif not _is(value, kind) or (kind is float and not math.isfinite(value)):
             raise ProtocolError(f"{where}: field '{name}': expected {kind.__name__}, got {value!r}")
         values[name] = kind(value) if kind in (int, float, str) else value
+    for name in ("start_frame", "goal_frame"):
+        if values[name] < 0:
+            raise ProtocolError(f"{where}: field '{name}': expected a frame index >= 0")
+    for name in ("d0", "detour_ratio"):
+        if values[name] <= 0:
+            raise ProtocolError(f"{where}: field '{name}': expected a number > 0")
     return Episode(**values)
 
 

@@ -15,6 +15,9 @@ from pixelloop_bench.protocol.schema import Protocol
 from pixelloop_bench.scenes.scene import Scene, load_scene
 
 D0_TOLERANCE = 0.05  # metres between a stored d0 and the recomputed geodesic
+# metres between the goal position and the floor point its pixel sees: the generator snaps
+# that point to the grid (at most GOAL_SNAP), so a consistent episode lies within it
+GOAL_PIXEL_TOLERANCE = GOAL_SNAP + 0.05
 
 
 def validate_protocol(protocol: Protocol, cache_dir=None) -> tuple[list[str], list[str]]:
@@ -91,4 +94,24 @@ def _check_frames(where: str, ep, run: MapRun) -> list[str]:
     u, v = ep.goal_pixel
     if not (0 <= u < run.sensor.width and 0 <= v < run.sensor.height):
         out.append(f"{where}: field 'goal_pixel': ({u}, {v}) is outside the image")
+        return out
+    seen = _seen_point(run, ep.goal_frame, u, v)
+    off = math.inf if seen is None else float(np.linalg.norm(seen[:2] - ep.goal_position[:2]))
+    if off > GOAL_PIXEL_TOLERANCE:
+        what = "sees no depth" if seen is None else f"sees a point {off:.2f} m from"
+        out.append(
+            f"{where}: field 'goal_pixel': ({u}, {v}) of goal_frame {ep.goal_frame} {what} "
+            f"the goal_position (tolerance {GOAL_PIXEL_TOLERANCE} m)"
+        )
     return out
+
+
+def _seen_point(run: MapRun, frame: int, u: int, v: int) -> np.ndarray | None:
+    """The world point a map frame's pixel sees (its rendered depth), None without depth."""
+    depth = run.depth(frame)
+    z = float(depth[v, u])
+    if not math.isfinite(z) or z <= 0:
+        return None
+    intr = run.intrinsics
+    cam = np.array([(u - intr.cx) * z / intr.fx, (v - intr.cy) * z / intr.fy, z, 1.0])
+    return (run.poses[frame] @ cam)[:3]

@@ -3,8 +3,8 @@
 Observation: rgb (H, W, 3) uint8, depth (H, W) float32 z-depth in metres (0 where nothing is
 hit), instance (H, W) int32 instance ids (-1 where nothing is hit). Action: (forward metres,
 turn radians) per step within `action_space`; actions outside it are clipped to it (the
-Gymnasium convention) and counted in `info["clipped_steps"]`. The episode terminates when the geodesic
-distance to the goal is at most the success radius, and is truncated after max_steps.
+Gymnasium convention) and counted in `info["clipped_steps"]`. The episode terminates when the
+geodesic distance to the goal is at most the success radius, and is truncated after max_steps.
 """
 
 from __future__ import annotations
