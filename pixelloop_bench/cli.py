@@ -9,10 +9,11 @@ from collections.abc import Sequence
 
 from pixelloop_bench.commands import bench, maps, navigation, world
 from pixelloop_bench.config import ConfigError
+from pixelloop_bench.eval.errors import SweepIncomplete
 from pixelloop_bench.mapping.route import RouteError
 
 # what a user's input or scene can cause: one line naming the cause, no traceback
-EXPECTED_ERRORS = (ConfigError, ValueError, FileNotFoundError, RouteError)
+EXPECTED_ERRORS = (ConfigError, ValueError, FileNotFoundError, RouteError, SweepIncomplete)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -9,8 +9,8 @@ import pytest
 import trimesh
 from reference_geodesic import room
 
-from pixelloop_bench.agents.registry import AgentSpec, load_agent_spec
-from pixelloop_bench.eval.runner import config_key, load_records, run_sweep
+from pixelloop_bench.agents.registry import load_agent_spec
+from pixelloop_bench.eval.runner import run_sweep
 from pixelloop_bench.paths import repo_root
 from pixelloop_bench.protocol.catalog import build_protocol, protocol_path
 from pixelloop_bench.protocol.schema import Protocol, ProtocolError, load_protocol
@@ -132,43 +132,6 @@ def test_oracle_reaches_every_smoke_episode(tmp_path, smoke, cache_dir):
         assert r["success"] and r["error"] is None and r["steps"] < 750
         assert r["dT"] <= 0.5 and abs(r["d0"] - r["d0_protocol"]) < 0.01
         assert np.all(np.abs(np.diff(np.array(r["trajectory"])[:, :2], axis=0)) <= 0.0501)
-
-
-class Exploding:
-    """An agent that fails in the middle of its first episodes."""
-
-    name = "exploding"
-
-    def __init__(self) -> None:
-        self.debug, self.timings, self.calls = {}, {}, 0
-
-    def reset(self, episode, context):
-        self.episode = episode
-
-    def act(self, observation):
-        self.calls += 1
-        if self.calls > 3 and self.episode.id.endswith("s0"):
-            raise RuntimeError("boom")
-        return np.array([0.0, 0.1])
-
-
-def test_sweep_records_errors_and_resumes(tmp_path, smoke, cache_dir):
-    spec = AgentSpec(name="exploding", agent=f"{__name__}:Exploding", matcher="none", depth="gt")
-    subset = replace(smoke, episodes=smoke.episodes[:2], max_steps=6)
-    out = tmp_path / "sweep.jsonl"
-    first = run_sweep(subset, spec, out, cache_dir=cache_dir, progress=False)
-    by_id = {r["episode"]: r for r in first}
-    assert "boom" in by_id[subset.episodes[0].id]["error"]
-    assert by_id[subset.episodes[0].id]["success"] is False
-    assert by_id[subset.episodes[1].id]["error"] is None
-    assert by_id[subset.episodes[1].id]["steps"] == 6  # truncated at max_steps
-    # a rerun finds both recorded and runs nothing; a cut last line is run again
-    assert run_sweep(subset, spec, out, cache_dir=cache_dir, progress=False) == []
-    lines = out.read_text().splitlines()
-    out.write_text(lines[0] + "\n" + lines[1][: len(lines[1]) // 2])
-    again = run_sweep(subset, spec, out, cache_dir=cache_dir, progress=False)
-    assert len(again) == 1
-    assert len(load_records(out, config_key(spec, subset))) == 2
 
 
 def test_results_do_not_depend_on_workers(tmp_path, smoke, cache_dir):

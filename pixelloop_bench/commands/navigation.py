@@ -29,6 +29,7 @@ def _eval_options(args: argparse.Namespace, protocol: str, results: str):
         costmap_mae=not args.no_costmap_mae,
         loop_report=not args.no_loop_report,
         cache_dir=args.cache_dir,
+        retry_errors=not args.no_retry_errors,
     )
 
 
@@ -270,6 +271,11 @@ def register(sub) -> None:
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--no-costmap-mae", action="store_true", help="skip the Table I stage")
     p.add_argument("--no-loop-report", action="store_true", help="skip the loop report")
+    p.add_argument(
+        "--no-retry-errors",
+        action="store_true",
+        help="keep recorded agent errors instead of running those episodes again",
+    )
     p.set_defaults(func=cmd_eval)
 
     p = sub.add_parser("tables", help="rewrite a run's navigation tables from its records")

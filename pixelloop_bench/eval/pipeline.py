@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pixelloop_bench.agents.registry import AgentSpec, load_agent_spec
+from pixelloop_bench.eval.errors import SweepIncomplete, error_summary
 from pixelloop_bench.eval.run_report import PROVENANCE, headline_table, provenance, write_report
 from pixelloop_bench.eval.runner import (
     config_key,
@@ -47,6 +48,7 @@ class EvalOptions:
     loop_report: bool = True
     pictures: int = 4  # shortcut episodes drawn with every loop source
     cache_dir: str | None = None
+    retry_errors: bool = True  # rerun episodes whose record ended with an agent error
     log: object = field(default=print, repr=False)
 
 
@@ -181,8 +183,20 @@ def run_eval(opts: EvalOptions) -> Path:
     log("\n== navigation ==")
     episodes_file = out / "episodes.jsonl"
     t0 = time.perf_counter()
+    failures: dict[str, str] = {}
     for spec in specs:
-        run_sweep(protocol, spec, episodes_file, opts.workers, opts.cache_dir, scenes)
+        try:
+            run_sweep(
+                protocol,
+                spec,
+                episodes_file,
+                opts.workers,
+                opts.cache_dir,
+                scenes,
+                retry_errors=opts.retry_errors,
+            )
+        except SweepIncomplete as exc:  # the other sweeps and the tables go on
+            failures.update({f"{k} [{spec.loop_source}]": v for k, v in exc.failures.items()})
     timings["navigation_s"] = time.perf_counter() - t0
     keys = {config_key(s, protocol) for s in specs}
     wanted = set(scenes)
@@ -230,6 +244,10 @@ def run_eval(opts: EvalOptions) -> Path:
     log(f"\ntables: {', '.join(str(p) for p in written)}")
     report = write_report(out, records, title)
     log(f"\n{headline_table(records).to_string(index=False)}\n\nreport: {report}")
+    for line in error_summary(records, failures):
+        log(line)
+    if failures:
+        raise SweepIncomplete(failures)
     return out
 
 

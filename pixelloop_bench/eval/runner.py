@@ -17,6 +17,7 @@ import time
 import traceback
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict
 from pathlib import Path
 
@@ -28,6 +29,13 @@ from pixelloop_bench.agents.base import AgentContext, Privileged
 from pixelloop_bench.agents.navmap import NavMap
 from pixelloop_bench.agents.registry import AgentSpec, make_agent
 from pixelloop_bench.eval import metrics
+from pixelloop_bench.eval.errors import (
+    INFRASTRUCTURE,
+    InfrastructureError,
+    SweepIncomplete,
+    error_kind,
+    first_line,
+)
 from pixelloop_bench.mapping.maprun import load_map_run
 from pixelloop_bench.mapping.route import RouteConfig
 from pixelloop_bench.perception.depth import stable_seed
@@ -77,6 +85,8 @@ def run_episode(
             collisions += info["collided"]
             trajectory.append([round(v, 4) for v in info["pose"]])
     except Exception as exc:  # the sweep goes on; the episode records what went wrong
+        if error_kind(exc) == INFRASTRUCTURE:  # not the agent's failure: not a result
+            raise InfrastructureError(episode.id, first_line(exc)) from exc
         error = "".join(traceback.format_exception_only(type(exc), exc)).strip()
         error += "\n" + traceback.format_exc(limit=6)
     d_t = info["geodesic_distance"]
@@ -180,8 +190,13 @@ class EpisodeRunner:
         self._scene_name = scene_name
 
     def __call__(self, episode: Episode, observe=None) -> dict:
-        """The episode's record (`observe`: see `run_episode`)."""
-        self.open_scene(episode.scene)
+        """The episode's record (`observe`: see `run_episode`); InfrastructureError when the
+        scene, its map run or its map cannot be loaded, or the cache fails mid-episode."""
+        try:
+            self.open_scene(episode.scene)
+        except Exception as exc:
+            self._scene_name = None
+            raise InfrastructureError(episode.id, first_line(exc)) from exc
         if self.run.key != episode.map_run:
             raise ValueError(
                 f"{episode.id}: protocol map run {episode.map_run} is not the run "
@@ -278,19 +293,19 @@ def _run_in_worker(episode: Episode) -> dict:
     return _WORKER(episode)
 
 
-def done_episodes(path: Path, key: str) -> set[str]:
-    """Episode ids already recorded in `path` for configuration `key`."""
+def done_episodes(path: Path, key: str, retry_errors: bool = True) -> set[str]:
+    """Episode ids already recorded in `path` for configuration `key`; with `retry_errors`,
+    not those whose last record ended with an error (they are run again)."""
     if not path.exists():
         return set()
-    done = set()
-    for line in path.read_text().splitlines():
-        try:
-            rec = json.loads(line)
-        except json.JSONDecodeError:
-            continue  # a line cut by a kill: that episode is simply run again
-        if rec.get("config_key") == key:
-            done.add(rec["episode"])
-    return done
+    return {r["episode"] for r in load_records(path, key) if not (retry_errors and r.get("error"))}
+
+
+# further rounds for the episodes that failed for such a reason; while a round records
+# something (a killed worker takes the episodes pending in its pool down with it), more
+# rounds follow, up to MAX_ROUNDS in all
+INFRASTRUCTURE_RETRIES = 1
+MAX_ROUNDS = 8
 
 
 def run_sweep(
@@ -301,12 +316,16 @@ def run_sweep(
     cache_dir=None,
     scenes: Iterable[str] | None = None,
     progress: bool = True,
+    retry_errors: bool = True,
 ) -> list[dict]:
-    """Run (or resume) `spec` on the protocol's episodes, appending records to `out`."""
+    """Run (or resume) `spec` on the protocol's episodes, appending records to `out`; the
+    records written. Episodes that fail for infrastructure reasons are tried again
+    (INFRASTRUCTURE_RETRIES times, in a fresh pool when a worker died) and, if they still
+    fail, raised as SweepIncomplete after every other episode is recorded."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     key = config_key(spec, protocol)
-    skip = done_episodes(out, key)
+    skip = done_episodes(out, key, retry_errors)
     wanted = set(scenes) if scenes is not None else None
     todo: dict[str, list[Episode]] = {}
     for e in protocol.episodes:
@@ -334,25 +353,53 @@ def run_sweep(
             bar.update(len(batch))
             bar.set_postfix_str(f"SR {sr:.0f}%")
 
-        if workers <= 1:
-            runner = EpisodeRunner(spec, protocol, cache_dir)
-            try:
-                for episode in episodes:
-                    record([runner(episode)])
-            finally:
-                runner.close()
-        else:
-            with ProcessPoolExecutor(
-                max_workers=workers,
-                mp_context=worker_context(),
-                initializer=_init_worker,
-                initargs=(spec, protocol, cache_dir),
-            ) as pool:
-                futures = [pool.submit(_run_in_worker, e) for e in episodes]
-                for fut in as_completed(futures):
-                    record([fut.result()])
+        failures: dict[str, str] = {}
+        pending = episodes
+        for round_ in range(MAX_ROUNDS):
+            retry, recorded = [], 0
+            for episode, result in _results(pending, spec, protocol, workers, cache_dir):
+                if isinstance(result, BaseException):
+                    failures[episode.id] = first_line(result.__cause__ or result)
+                    retry.append(episode)
+                else:
+                    failures.pop(episode.id, None)
+                    record([result])
+                    recorded += 1
+            pending = retry
+            if not pending or (round_ >= INFRASTRUCTURE_RETRIES and not recorded):
+                break
     bar.close()
+    if failures:
+        raise SweepIncomplete(failures)
     return records
+
+
+def _results(episodes: list[Episode], spec: AgentSpec, protocol: Protocol, workers: int, cache_dir):
+    """(episode, record or the InfrastructureError / BrokenProcessPool it ended with), as
+    episodes finish: in this process, or in a pool of spawned workers."""
+    if workers <= 1:
+        runner = EpisodeRunner(spec, protocol, cache_dir)
+        try:
+            for episode in episodes:
+                try:
+                    yield episode, runner(episode)
+                except InfrastructureError as exc:
+                    yield episode, exc
+        finally:
+            runner.close()
+        return
+    with ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=worker_context(),
+        initializer=_init_worker,
+        initargs=(spec, protocol, cache_dir),
+    ) as pool:
+        futures = {pool.submit(_run_in_worker, e): e for e in episodes}
+        for fut in as_completed(futures):
+            try:
+                yield futures[fut], fut.result()
+            except (InfrastructureError, BrokenProcessPool) as exc:
+                yield futures[fut], exc
 
 
 def load_records(path: str | Path, key: str | None = None) -> list[dict]:
