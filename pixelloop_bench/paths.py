@@ -26,16 +26,23 @@ def repo_root() -> Path | None:
     return root if (root / "pyproject.toml").exists() else None
 
 
+def installed_data() -> Path:
+    """Where a (non-editable) install puts the project's data files: envs/, baselines/,
+    episodes/."""
+    return Path(sys.prefix) / "share" / "pixelloop-bench"
+
+
 def project_file(path: str | Path) -> Path:
     """A project file named relative to the checkout (`baselines/pixelloop.yaml`,
     `episodes/smoke.json`): the path itself where it exists from here, else the checkout's
-    copy, so that the defaults work from any working directory."""
+    copy, else the installed copy, so that the defaults work from any working directory."""
     path = Path(path)
     if path.is_absolute() or path.exists():
         return path
     root = repo_root()
-    if root is not None and (root / path).exists():
-        return root / path
+    for base in ([root] if root is not None else []) + [installed_data()]:
+        if (base / path).exists():
+            return base / path
     return path
 
 
@@ -46,7 +53,7 @@ def envs_dir() -> Path:
     root = repo_root()
     if root is not None and (root / "envs").is_dir():
         return root / "envs"
-    installed = Path(sys.prefix) / "share" / "pixelloop-bench" / "envs"
+    installed = installed_data() / "envs"
     if installed.is_dir():
         return installed
     raise FileNotFoundError(

@@ -107,3 +107,22 @@ def test_a_route_that_cannot_be_met_gets_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "no mapping route met the constraints" in err
     assert "route:" in err
+
+
+def test_project_files_resolve_from_any_folder(tmp_path, monkeypatch):
+    from pixelloop_bench import paths
+    from pixelloop_bench.agents.registry import load_agent_spec
+
+    monkeypatch.chdir(tmp_path)
+    assert load_protocol("smoke").name == "smoke"  # a named protocol
+    assert load_protocol("episodes/smoke.json").name == "smoke"
+    assert load_agent_spec("baselines/pixelloop.yaml").name == "PixelLoop"
+    # an installed package without a checkout: the data files under sys.prefix/share
+    share = tmp_path / "prefix" / "share" / "pixelloop-bench" / "baselines"
+    share.mkdir(parents=True)
+    (share / "mine.yaml").write_text("name: Mine\nagent: oracle\n")
+    monkeypatch.setattr(paths, "repo_root", lambda: None)
+    monkeypatch.setattr(paths.sys, "prefix", str(tmp_path / "prefix"))
+    assert load_agent_spec("baselines/mine.yaml").name == "Mine"
+    with pytest.raises(ConfigError, match="baselines/nothing.yaml: cannot read file"):
+        load_agent_spec("baselines/nothing.yaml")

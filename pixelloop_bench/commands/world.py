@@ -161,11 +161,10 @@ def cmd_oracle(args: argparse.Namespace) -> int:
     from pixelloop_bench.eval.metrics import aggregate
     from pixelloop_bench.eval.runner import config_key, load_records, run_sweep
     from pixelloop_bench.io import atomic_write_text
-    from pixelloop_bench.paths import repo_root
     from pixelloop_bench.protocol.schema import load_protocol
 
     protocol = load_protocol(args.protocol)
-    spec = load_agent_spec(Path(repo_root() or ".") / "baselines" / "oracle.yaml")
+    spec = load_agent_spec("baselines/oracle.yaml")
     scenes = list(getattr(args, "scenes", None) or protocol.scenes())
     unknown = sorted(set(scenes) - set(protocol.scenes()))
     if unknown:

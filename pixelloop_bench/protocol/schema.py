@@ -102,9 +102,10 @@ _EPISODE_TYPES = {
 
 
 def load_protocol(path: str | Path) -> Protocol:
-    """Read a protocol file (relative to the working directory or to the checkout), checking
-    its schema; ProtocolError names what is wrong."""
-    path = project_file(path)
+    """Read a protocol file (relative to the working directory or to the checkout) or a named
+    protocol (`smoke`, `pixelloop-73`, ...), checking its schema; ProtocolError names what
+    is wrong."""
+    path = project_file(_named_protocol_file(str(path)))
     try:
         data = json.loads(path.read_text())
     except OSError as exc:
@@ -151,6 +152,15 @@ def load_protocol(path: str | Path) -> Protocol:
         version,
         specs,
     )
+
+
+def _named_protocol_file(name: str) -> str:
+    """`episodes/<file>` for a protocol named in the catalogue, else `name` unchanged."""
+    if name.endswith(".json") or "/" in name:
+        return name
+    from pixelloop_bench.protocol.catalog import PROTOCOLS
+
+    return f"episodes/{PROTOCOLS[name][2]}" if name in PROTOCOLS else name
 
 
 def _episode(path: Path, k: int, raw) -> Episode:
