@@ -12,8 +12,9 @@ import cv2
 import numpy as np
 
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> None:
-    """Write to a temporary file in the same folder, then rename over `path`."""
+def atomic_write_bytes(path: str | Path, data: bytes, seal: bool = False) -> None:
+    """Write to a temporary file in the same folder, then rename over `path`; with `seal`,
+    also its integrity seal (a cache artifact, see `cache_integrity`)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -26,6 +27,10 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+    if seal:
+        from pixelloop_bench.cache_integrity import seal_bytes
+
+        seal_bytes(path, data)
 
 
 def _umask() -> int:
@@ -34,12 +39,12 @@ def _umask() -> int:
     return mask
 
 
-def atomic_write_text(path: str | Path, text: str) -> None:
-    atomic_write_bytes(path, text.encode())
+def atomic_write_text(path: str | Path, text: str, seal: bool = False) -> None:
+    atomic_write_bytes(path, text.encode(), seal)
 
 
-def write_json(path: str | Path, obj: Any) -> None:
-    atomic_write_text(path, json.dumps(obj, indent=1, sort_keys=True) + "\n")
+def write_json(path: str | Path, obj: Any, seal: bool = False) -> None:
+    atomic_write_text(path, json.dumps(obj, indent=1, sort_keys=True) + "\n", seal)
 
 
 def write_image(path: str | Path, image: np.ndarray, bgr: bool = False) -> None:

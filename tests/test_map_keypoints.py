@@ -110,3 +110,17 @@ def test_eval_prepares_the_pixelloop_agents_map_keypoints(tmp_path):
     matcher = sparse_live_matcher(spec.matcher, make_agent(spec).live_matcher)
     assert matcher.params.max_features == 700 and not matcher.params.densify
     assert keypoints_file(run, matcher, tmp_path).exists()
+
+
+def test_a_damaged_keypoints_file_is_refused_with_a_warning_and_rebuilt(tmp_path, capsys):
+    run, matcher = ImageRun(RGBS), ClassicalMatcher(max_features=300)
+    path = build_map_keypoints(run, matcher, tmp_path)
+    stored = load_map_keypoints(run, matcher, tmp_path)
+    path.write_bytes(path.read_bytes()[:100])  # truncated: a BadZipFile before
+    capsys.readouterr()
+    assert load_map_keypoints(run, matcher, tmp_path) is None  # the agent describes live
+    err = capsys.readouterr().err
+    assert f"{path}: damaged" in err and "rebuilding" in err
+    assert build_map_keypoints(run, matcher, tmp_path) == path
+    again = load_map_keypoints(run, matcher, tmp_path)
+    assert all(np.array_equal(a[1], b[1]) for a, b in zip(stored, again, strict=True))

@@ -27,7 +27,8 @@ def test_coarse_dense_vlad_keeps_its_own_cache_and_still_tells_places_apart(tmp_
     cache = tmp_path / "run-vlad.npy"
     full = DenseVlad(rgbs, cache)
     coarse = DenseVlad(rgbs, cache, width=COARSE_WIDTH)
-    assert len(list(tmp_path.iterdir())) == 2  # one file each: neither loads the other's
+    files = [p for p in tmp_path.iterdir() if not p.name.startswith(".")]  # not the seals
+    assert len(files) == 2  # one file each: neither loads the other's
     assert not np.allclose(full.map, coarse.map)
     np.testing.assert_array_equal(DenseVlad([], cache, width=COARSE_WIDTH).map, coarse.map)
     shifted = np.roll(rgbs[1], 2, axis=1)  # the same place, the camera turned a little
@@ -42,7 +43,7 @@ def test_the_localizer_builds_each_named_descriptor_once_per_map(tmp_path):
     coarse = loc.place_descriptor("coarse-dense-vlad")
     assert coarse.width == COARSE_WIDTH and loc.place_descriptor("coarse-dense-vlad") is coarse
     assert loc.place_descriptor("dense-vlad").width is None
-    names = sorted(p.name for p in (tmp_path / "localization").iterdir())
+    names = sorted(p.name for p in (tmp_path / "localization").iterdir() if p.name[0] != ".")
     assert len(names) == 2 and "-w80-" in names[1] and "-w80-" not in names[0]
 
 
@@ -69,7 +70,7 @@ def test_eval_prepares_the_agents_place_descriptors_once_per_map_run(tmp_path):
     oracle = load_agent_spec(repo_root() / "baselines" / "oracle.yaml")  # has no hook
     rgbs = [textured(s) for s in range(3)]
     prepare_agents(ImageRun(rgbs), [spec, spec.with_options(loop_source="none"), oracle], tmp_path)
-    names = sorted(p.name for p in (tmp_path / "localization").glob("*-vlad*"))
+    names = sorted(p.name for p in (tmp_path / "localization").glob("[!.]*-vlad*"))
     assert len(names) == 2 and "-w80-" in names[1]  # the default ranks by both
     # an episode's localizer now loads them instead of describing the map frames
     navmap = SimpleNamespace(run=_Unreadable(rgbs), shared={}, cache_dir=tmp_path)

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pixelloop_bench.cache_integrity import intact_file
 from pixelloop_bench.io import atomic_write_bytes
 
 
@@ -50,7 +51,7 @@ def build_map_keypoints(run, matcher, cache_dir=None) -> Path | None:
     if not stores_keypoints(matcher):
         return None
     path = keypoints_file(run, matcher, cache_dir)
-    if path.exists():
+    if intact_file(path):
         return path
     described = [matcher.keypoints(run.rgb(i)) for i in range(len(run))]
     points, descriptors = zip(*described, strict=True)
@@ -63,7 +64,7 @@ def build_map_keypoints(run, matcher, cache_dir=None) -> Path | None:
         descriptors=_compact(desc),
         counts=counts,
     )
-    atomic_write_bytes(path, buf.getvalue())
+    atomic_write_bytes(path, buf.getvalue(), seal=True)
     return path
 
 
@@ -74,7 +75,7 @@ def load_map_keypoints(run, matcher, cache_dir=None) -> list[tuple[np.ndarray, n
     if not stores_keypoints(matcher):
         return None
     path = keypoints_file(run, matcher, cache_dir)
-    if not path.exists():
+    if not intact_file(path):
         return None
     with np.load(path) as data:
         counts = data["counts"]

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pixelloop_bench.cache_integrity import intact_file
 from pixelloop_bench.io import atomic_write_bytes
 from pixelloop_bench.loops.sequence_vlad import frame_residuals, normalise_vlad
 
@@ -46,14 +47,14 @@ class DenseVlad:
         if cache_file is not None:
             stem = cache_file.stem + ("" if width is None else f"-w{width}")
             path = cache_file.with_name(f"{stem}-{self.vocabulary.digest}.npy")
-        if path is not None and path.exists():
+        if path is not None and intact_file(path):
             self.map = np.load(path)
         else:
             self.map = np.stack([self.describe(rgb) for rgb in rgbs])
             if path is not None:
                 buf = io.BytesIO()
                 np.save(buf, self.map)
-                atomic_write_bytes(path, buf.getvalue())
+                atomic_write_bytes(path, buf.getvalue(), seal=True)
 
     def describe(self, rgb: np.ndarray) -> np.ndarray:
         res = frame_residuals(self._dense(self._gray(rgb)), self.vocabulary.words)

@@ -7,6 +7,7 @@ import hashlib
 import json
 from pathlib import Path
 
+from pixelloop_bench.cache_integrity import intact_file
 from pixelloop_bench.loops.base import LoopSource
 from pixelloop_bench.loops.pairs import LoopPairs, load_loop_pairs, save_loop_pairs, sidecar_path
 from pixelloop_bench.mapping.maprun import MapRun
@@ -36,8 +37,8 @@ def loops_for_run(
     if not source.cacheable:
         return source.detect(run)
     path = cache_path(source, run, cache_dir)
-    if not refresh and path.exists() and sidecar_path(path).exists():
+    if not refresh and intact_file(path) and intact_file(sidecar_path(path)):
         return load_loop_pairs(path, n_frames=len(run))
     loops = source.detect(run)
-    save_loop_pairs(path, loops)
+    save_loop_pairs(path, loops, seal=True)
     return loops

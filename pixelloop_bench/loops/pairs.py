@@ -57,12 +57,13 @@ def sidecar_path(path: str | Path) -> Path:
     return Path(path).with_suffix(".json")
 
 
-def save_loop_pairs(path: str | Path, loops: LoopPairs) -> None:
-    """Write `path` (`i j` lines) and its JSON sidecar, each atomically."""
+def save_loop_pairs(path: str | Path, loops: LoopPairs, seal: bool = False) -> None:
+    """Write `path` (`i j` lines) and its JSON sidecar, each atomically (and sealed, for the
+    cache)."""
     path = Path(path)
     lines = [f"# loop pairs of {loops.run_key or 'a mapping run'} from {loops.source}"]
     lines += [f"{i} {j}" for i, j in loops.as_tuples()]
-    atomic_write_text(path, "\n".join(lines) + "\n")
+    atomic_write_text(path, "\n".join(lines) + "\n", seal)
     write_json(
         sidecar_path(path),
         {
@@ -72,6 +73,7 @@ def save_loop_pairs(path: str | Path, loops: LoopPairs) -> None:
             "scores": [round(float(s), 6) for s in loops.scores],
             "stats": loops.stats,
         },
+        seal,
     )
 
 

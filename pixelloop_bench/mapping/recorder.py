@@ -19,6 +19,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from pixelloop_bench.cache_integrity import intact_folder, seal_folder
 from pixelloop_bench.config import to_plain
 from pixelloop_bench.mapping.route import Route, RouteConfig, plan_route
 from pixelloop_bench.scenes.scene import Scene
@@ -87,13 +88,14 @@ def _write(path: Path, image: np.ndarray) -> None:
 def ensure_run(scene: Scene, config: RouteConfig, sensor: SensorSettings, cache: Path) -> Path:
     """The run's cache folder, planning and recording it first if it is missing."""
     target = cache / "runs" / run_key(scene, config, sensor)
-    if (target / RUN_FILE).exists():
+    if intact_folder(target, RUN_FILE):
         return target
     route = plan_route(scene, config)
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}-", dir=target.parent))
     try:
         record_run(scene, route, sensor, tmp)
+        seal_folder(tmp)
         try:
             os.replace(tmp, target)
         except OSError:  # built concurrently by another process

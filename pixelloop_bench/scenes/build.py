@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from pixelloop_bench.cache_integrity import intact_folder, seal_folder
 from pixelloop_bench.config import to_plain
 from pixelloop_bench.scenes.building import Body, furniture_body, room_bodies, room_styles
 from pixelloop_bench.scenes.furnishing import furnish
@@ -35,12 +36,13 @@ def scene_dir(spec: SceneSpec, cache: Path) -> Path:
 def ensure_built(spec: SceneSpec, cache: Path) -> Path:
     """The scene's cache folder, building it first if it is missing."""
     target = scene_dir(spec, cache)
-    if (target / MANIFEST).exists():
+    if intact_folder(target, MANIFEST):
         return target
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}-", dir=target.parent))
     try:
         write_scene(spec, tmp)
+        seal_folder(tmp)
         try:
             os.replace(tmp, target)
         except OSError:  # another process built it first

@@ -229,7 +229,9 @@ def _match(matcher: Matcher, views: _Views, i: int, j: int):
 
 
 def _load_window_matches(path):
-    if path is None or not Path(path).exists():
+    from pixelloop_bench.cache_integrity import intact_file
+
+    if path is None or not intact_file(path):
         return None
     with np.load(path) as z:
         return z["ka"], z["kb"], z["za"], z["zb"], int(z["matched"])
@@ -243,7 +245,7 @@ def _save_window_matches(path, sides, matched: int) -> None:
     cat = [np.concatenate([s[k] for s in sides]) if sides else np.zeros(0) for k in range(4)]
     buf = io.BytesIO()
     np.savez_compressed(buf, ka=cat[0], kb=cat[1], za=cat[2], zb=cat[3], matched=matched)
-    atomic_write_bytes(Path(path), buf.getvalue())
+    atomic_write_bytes(Path(path), buf.getvalue(), seal=True)
 
 
 def assemble_graph(

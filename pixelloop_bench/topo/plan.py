@@ -21,6 +21,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from pixelloop_bench.cache_integrity import intact_file
 from pixelloop_bench.io import atomic_write_bytes
 from pixelloop_bench.sim.camera import Intrinsics
 from pixelloop_bench.topo.costmap import fill_costmaps
@@ -131,7 +132,7 @@ class GoalPlan:
         or a frame at a time), so a cached plan gives exactly the costmaps of a fresh one."""
         buf = io.BytesIO()
         np.savez_compressed(buf, node_dist=self.node_dist, snapped=self.snapped)
-        atomic_write_bytes(path, buf.getvalue())
+        atomic_write_bytes(path, buf.getvalue(), seal=True)
 
 
 class Planner:
@@ -162,7 +163,7 @@ class Planner:
 
     def _load(self, goal: Goal) -> GoalPlan | None:
         path = self._disk_path(goal)
-        if path is None or not path.exists():
+        if path is None or not intact_file(path):
             return None
         with np.load(path) as z:
             dist, snapped = z["node_dist"], bool(z["snapped"])

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from scipy.sparse import csr_matrix
 
+from pixelloop_bench.cache_integrity import intact_file
 from pixelloop_bench.io import atomic_write_bytes
 from pixelloop_bench.mapping.maprun import MapRun
 from pixelloop_bench.paths import cache_root
@@ -95,7 +96,7 @@ def save_graph(graph: TopoGraph, path: str | Path) -> None:
         intrinsics=json.dumps(graph.intrinsics.to_dict()),
         meta=json.dumps(graph.meta, default=str),
     )
-    atomic_write_bytes(path, buf.getvalue())
+    atomic_write_bytes(path, buf.getvalue(), seal=True)
 
 
 def load_graph(path: str | Path) -> TopoGraph:
@@ -128,7 +129,7 @@ def ensure_graph(
     loop_pairs = normalise_pairs(loop_pairs, len(run))
     key = map_key(run, matcher, depth_model, loop_pairs, window)
     path = map_dir(key, cache_dir) / GRAPH_FILE
-    if path.exists():
+    if intact_file(path):
         graph = load_graph(path)
     else:
         no_loops = map_key(run, matcher, depth_model, (), window)
