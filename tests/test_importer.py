@@ -94,3 +94,10 @@ def test_bad_mesh_specs(tmp_path):
     (tmp_path / "empty.obj").write_text("# nothing\n")
     with pytest.raises(ValueError, match="empty.obj: mesh has no triangles"):
         load_parts(MeshSpec(str(tmp_path / "empty.obj")))
+
+
+def test_a_garbage_mesh_is_one_clear_line(tmp_path, cache_dir):
+    (tmp_path / "bad.obj").write_bytes(b"garbage\x00\xff\xfe not an obj \x81\x82")
+    spec = mesh_scene(tmp_path, "bad.obj")
+    with pytest.raises(ConfigError, match=r"bad\.yaml: .*bad\.obj: cannot load mesh \(not a"):
+        load_scene(spec, cache_dir)

@@ -63,8 +63,11 @@ def test_unknown_scene_name_lists_known_ones():
 
 def test_impossible_cycles_is_a_clear_error(tmp_path, cache_dir):
     spec = load_spec(write_spec(tmp_path, GOOD.replace("min_cycles: 1", "min_cycles: 5")))
-    with pytest.raises(ValueError, match="min_cycles=5"):
+    with pytest.raises(ValueError, match="field 'layout.min_cycles'.*the spec asks for 5"):
         ensure_built(spec, cache_dir)
+    path = write_spec(tmp_path, GOOD.replace("min_cycles: 1", "min_cycles: 5"))
+    with pytest.raises(ConfigError, match=rf"{path}: field 'layout.min_cycles'"):
+        load_scene(path, cache_dir)  # the message names the file
     assert not list((cache_dir / "scenes").glob("t-*")), "a failed build must leave nothing"
 
 

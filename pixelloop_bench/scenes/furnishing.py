@@ -191,6 +191,7 @@ def furnish(
         attempts += 1
     if len(placed) < min_total:
         raise ValueError(
-            f"could place only {len(placed)} furniture pieces, spec asks for min_total={min_total}"
+            f"field 'furniture.min_total': could place only {len(placed)} furniture pieces, the "
+            f"spec asks for {min_total}"
         )
     return placed

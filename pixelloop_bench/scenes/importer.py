@@ -33,6 +33,11 @@ def load_parts(spec: MeshSpec) -> list[trimesh.Trimesh]:
     path = Path(spec.path)
     try:
         loaded = trimesh.load(str(path), force="scene")
+    except ImportError as exc:  # trimesh guessing the encoding of a file that is no text mesh
+        raise ValueError(
+            f"{path}: cannot load mesh (not a readable {path.suffix} file: neither UTF-8 "
+            "text nor a binary mesh format)"
+        ) from exc
     except Exception as exc:  # trimesh raises many types for bad files
         raise ValueError(f"{path}: cannot load mesh ({exc})") from exc
     parts = [g for g in loaded.dump() if isinstance(g, trimesh.Trimesh) and len(g.faces)]

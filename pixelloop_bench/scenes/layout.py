@@ -145,7 +145,10 @@ def generate_floorplan(spec: LayoutSpec, rng: np.random.Generator) -> FloorPlan:
         (width, depth), tuple(rooms), tuple(doors), spec.wall_height, spec.wall_thickness
     )
     if not plan.is_connected():
-        raise ValueError("floor plan is not connected: footprint too small for door_width")
+        raise ValueError(
+            "field 'layout.footprint': the floor plan is not connected (the footprint is too "
+            "small for door_width)"
+        )
     return plan
 
 
@@ -213,8 +216,9 @@ def _doors(rooms: list[Room], spec: LayoutSpec, rng: np.random.Generator) -> lis
         options = [e for e in walls if e not in chosen]
         if not options:
             raise ValueError(
-                f"layout gives at most {rank} independent cycles, spec asks for "
-                f"min_cycles={spec.min_cycles}; enlarge the footprint or lower min_room"
+                f"field 'layout.min_cycles': the layout gives at most {rank} independent "
+                f"cycles, the spec asks for {spec.min_cycles}; enlarge the footprint or lower "
+                "min_room"
             )
         # prefer doors that close long loops: the detours that loop closures shortcut
         score = [hops[i, j] + rng.uniform(0.0, 1.0) for i, j in options]

@@ -85,9 +85,22 @@ def resolve_spec(name_or_path: str | Path) -> SceneSpec:
 def load_scene(name_or_path: str | Path | SceneSpec, cache_dir: str | Path | None = None) -> Scene:
     """Open a scene, building it into the cache first if needed."""
     spec = name_or_path if isinstance(name_or_path, SceneSpec) else resolve_spec(name_or_path)
-    scene = Scene.open(ensure_built(spec, cache_root(cache_dir)))
+    try:
+        root = ensure_built(spec, cache_root(cache_dir))
+    except ValueError as exc:  # the spec cannot be built: name the file
+        raise ConfigError(f"{spec_source(name_or_path, spec)}: {exc}") from exc
+    scene = Scene.open(root)
     scene.route_overrides = spec.route.overrides()
     return scene
+
+
+def spec_source(name_or_path, spec: SceneSpec) -> str:
+    """The file a spec was read from, for messages."""
+    if isinstance(name_or_path, (str, Path)) and Path(name_or_path).suffix in (".yaml", ".yml"):
+        return str(name_or_path)
+    if isinstance(name_or_path, SceneSpec):
+        return f"scene {spec.name!r}"
+    return str(envs_dir() / f"{spec.name}.yaml")
 
 
 def list_scenes(split: str | None = None) -> list[str]:
