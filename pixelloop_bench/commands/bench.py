@@ -11,6 +11,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from pixelloop_bench.bench.loops_bench import run_loops_bench
     from pixelloop_bench.bench.mapping_bench import run_mapping_bench
     from pixelloop_bench.bench.sim_bench import run_sim_bench
+    from pixelloop_bench.bench.soak_bench import run_soak_bench
     from pixelloop_bench.bench.topo_bench import run_topo_bench
     from pixelloop_bench.io import atomic_write_text
 
@@ -25,6 +26,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
             args.agent_episodes,
             args.agent_loops,
             repeats=3,
+            cache_dir=args.cache_dir,
+        ),
+        "soak": lambda: run_soak_bench(
+            args.agents[0],
+            args.soak_protocol,
+            args.soak_episodes,
+            args.agent_loops,
             cache_dir=args.cache_dir,
         ),
     }
@@ -55,4 +63,8 @@ def register(sub) -> None:
     p.add_argument("--agent-protocol", default="episodes/validation.json")
     p.add_argument("--agent-episodes", type=int, default=3)
     p.add_argument("--agent-loops", default="detected")
+    p.add_argument(
+        "--soak-episodes", type=int, default=200, help="episodes of the soak section's worker"
+    )
+    p.add_argument("--soak-protocol", default="episodes/tuning.json")
     p.set_defaults(func=cmd_bench)
