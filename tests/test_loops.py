@@ -250,7 +250,7 @@ def test_file_source_reads_a_valid_file(tmp_path, ring_run):
     assert loops.as_tuples() == [(3, 40), (2, 50)]
     assert loops.source == "file" and loops.run_key == ring_run.key
     path.write_text(f"1 {len(ring_run)}\n")
-    with pytest.raises(LoopFileError, match="out of range"):
+    with pytest.raises(LoopFileError, match=rf"mine\.txt:1: .*out of range.*{ring_run.key}"):
         get_loop_source("file", path=path).detect(ring_run)
 
 

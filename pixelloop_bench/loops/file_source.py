@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pixelloop_bench.loops.pairs import LoopPairs, load_loop_pairs
+from pixelloop_bench.loops.pairs import LoopFileError, LoopPairs, load_loop_pairs
 from pixelloop_bench.mapping.maprun import MapRun
 
 
@@ -22,6 +22,9 @@ class FileLoops:
         return {"name": self.name, "path": str(self.path)}
 
     def detect(self, run: MapRun) -> LoopPairs:
-        loaded = load_loop_pairs(self.path, n_frames=len(run))
+        try:
+            loaded = load_loop_pairs(self.path, n_frames=len(run))
+        except LoopFileError as exc:  # name the scene whose run the file does not fit
+            raise LoopFileError(f"{exc} (for the mapping run {run.key})") from exc
         params = {**self.describe(), "from_source": loaded.source, "from_params": loaded.params}
         return LoopPairs(loaded.pairs, loaded.scores, self.name, params, run.key)
