@@ -82,22 +82,27 @@ def test_headline_table_is_the_reference_run():
     text = README.read_text()
     block = text[text.index("<!-- headline -->") : text.index("<!-- /headline -->")]
     rows = [r for r in block.splitlines() if r.startswith("| ") and "---" not in r][1:]
-    table = pd.read_csv(ROOT / "results" / "reference" / "nav.csv")
+    table = pd.read_csv(ROOT / "results" / "reference" / "nav.csv", keep_default_na=False)
     table = table[table["episodes_set"] == "all"]
     assert len(rows) == len(table)
     for row, (_, ref) in zip(rows, table.iterrows(), strict=True):
         cells = [c.strip() for c in row.strip("|").split("|")]
-        assert cells[1] == ref["loops"]
-        for cell, metric in zip(cells[2:6], ("SR", "SPL-A", "SPL-S", "SSPL"), strict=True):
+        assert cells[1] == ref["loops"] and (cells[2] == "no") == (
+            ref["loops"] != "GT-Covisibility"
+        )
+        assert not ref["privileged"]  # the headline rows use no ground-truth perception
+        for cell, metric in zip(cells[3:7], ("SR", "SPL-A", "SPL-S", "SSPL"), strict=True):
             assert float(cell) == pytest.approx(ref[metric], abs=0.051), metric
 
 
 def test_results_index_names_every_folder():
     index = (ROOT / "results" / "README.md").read_text()
-    folders = [p for p in (ROOT / "results").iterdir() if p.is_dir() and p.name != "archive"]
-    folders += [p for p in (ROOT / "results" / "archive").iterdir() if p.is_dir()]
-    for folder in folders:
-        assert f"`{folder.name}`" in index or f"{folder.name}/" in index, folder.name
+    results = ROOT / "results"
+    names = [p.name for p in results.iterdir() if p.is_dir() and p.name != "archive"]
+    names += [f"archive/{p.name}" for p in (results / "archive").iterdir() if p.is_dir()]
+    rows = {line.split("|")[1].strip() for line in index.splitlines() if line.startswith("| `")}
+    for name in names:
+        assert f"`{name}`" in rows, f"results/README.md has no row for {name}"
 
 
 def test_readme_python_snippet_runs(monkeypatch, cache_dir, bench_scene):

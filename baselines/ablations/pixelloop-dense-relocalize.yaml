@@ -1,6 +1,6 @@
 # Variant: the default PixelLoop agent ranking the widened window by the full-resolution dense
 # place descriptor when relocalizing (`relocalize_with: dense-vlad`, the default before
-# coarse-dense-vlad; the agent of results/reference-repeat/). Tuning protocol, detected loops:
+# coarse-dense-vlad; the agent of results/archive/reference-repeat/). Tuning protocol, detected loops:
 # 34 of 48 episodes against the default's 35 (1 gained, 2 lost), SPL-A 48.0 against 49.6.
 name: PixelLoop-dense-relocalize
 agent: pixelloop

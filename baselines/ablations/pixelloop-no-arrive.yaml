@@ -1,6 +1,6 @@
 # Variant: the default PixelLoop agent without `reverse: {arrive: true}`: a drive back runs
 # to the end of its path even where it localizes on a view as cheap as that end (the default
-# before it; the agent of results/reference-watch/).
+# before it; the agent of results/archive/reference-watch/).
 name: PixelLoop-no-arrive
 agent: pixelloop
 loop_source: detected

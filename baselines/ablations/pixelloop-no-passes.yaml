@@ -1,6 +1,6 @@
 # Variant: the default PixelLoop agent whose drive back goes behind the reference only, never
 # behind a view of another pass verified with it (`reverse: {repeat: 2}`, the default before
-# `passes`; the agent of results/reference-coarse/). Tuning protocol, detected loops: 35 of 48
+# `passes`; the agent of results/archive/reference-coarse/). Tuning protocol, detected loops: 35 of 48
 # episodes against the default's 37 (none gained, 2 lost), SPL-A 49.6 against 54.2.
 name: PixelLoop-no-passes
 agent: pixelloop

@@ -1,6 +1,6 @@
 # Variant: the default PixelLoop agent whose drive back along the route happens at most once,
 # at the first localization (`reverse: true`, the default before `repeat: 2`; the agent of
-# results/reference-ransac/). Tuning protocol, detected loops: 31 of 48 episodes against the
+# results/archive/reference-ransac/). Tuning protocol, detected loops: 31 of 48 episodes against the
 # default's 34 (none gained, 3 lost), SPL-A 43.8 against 48.0.
 name: PixelLoop-no-repeat
 agent: pixelloop

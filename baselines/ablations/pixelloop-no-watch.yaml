@@ -1,6 +1,6 @@
 # Variant: the default PixelLoop agent without the progress watch (`watch`): a score that
 # rises while the robot follows the costmap starts no drive back (the default before it; the
-# agent of results/reference-passes/).
+# agent of results/archive/reference-passes/).
 name: PixelLoop-no-watch
 agent: pixelloop
 loop_source: detected
