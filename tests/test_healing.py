@@ -48,27 +48,41 @@ def test_error_kinds():
     assert error_kind(ValueError("bad shape")) == AGENT
 
 
-def test_damaged_map_frames_heal_on_rerun(tmp_path, smoke):
-    """The map run's images truncated: the episode is not recorded, the sweep says so; once
-    they are restored, the rerun records what a clean run records."""
+def test_damaged_map_frames_heal_on_rerun(tmp_path, smoke, monkeypatch, capsys):
+    """The map run's images damaged: the seal catches it and the sweep rebuilds the run,
+    recording what a clean run records. A read that fails for a reason no seal sees (here
+    injected: the disk refuses the images) is not recorded, the sweep says so, and once the
+    disk reads again the rerun records the clean result."""
+    from pixelloop_bench.mapping.maprun import MapRun
+
     cache = tmp_path / "cache"
     subset = replace(smoke, episodes=smoke.episodes[:1], max_steps=80)
     spec = load_agent_spec(ROOT / "baselines" / "pixelloop.yaml").with_options(loop_source="none")
     clean = run_sweep(subset, spec, tmp_path / "clean.jsonl", cache_dir=cache, progress=False)[0]
     assert clean["error"] is None
     rgb = next((cache / "runs").iterdir()) / "rgb"
-    backup = {p: p.read_bytes() for p in rgb.iterdir()}
-    for p in backup:
-        p.write_bytes(backup[p][:20])
+    for p in rgb.iterdir():
+        p.write_bytes(p.read_bytes()[:20])
+    capsys.readouterr()
+    healed = run_sweep(subset, spec, tmp_path / "healed.jsonl", cache_dir=cache, progress=False)
+    assert "damaged" in capsys.readouterr().err and _same(healed[0], clean)
+
+    read = MapRun._read
+
+    def refuse(self, kind, i):
+        if kind == "rgb":
+            raise OSError(f"cannot read {self.root / kind / f'{i:05d}.png'}")
+        return read(self, kind, i)
+
+    monkeypatch.setattr(MapRun, "_read", refuse)
     out = tmp_path / "sweep.jsonl"
     with pytest.raises(SweepIncomplete, match=r"1 episode\(s\) could not be run") as caught:
         run_sweep(subset, spec, out, cache_dir=cache, progress=False)
     assert "cannot read" in caught.value.failures[subset.episodes[0].id]
     assert not out.exists() or load_records(out) == []  # nothing recorded as a result
-    for p, data in backup.items():
-        p.write_bytes(data)
-    healed = run_sweep(subset, spec, out, cache_dir=cache, progress=False)
-    assert len(healed) == 1 and _same(healed[0], clean)
+    monkeypatch.setattr(MapRun, "_read", read)  # the disk reads again
+    again = run_sweep(subset, spec, out, cache_dir=cache, progress=False)
+    assert len(again) == 1 and _same(again[0], clean)
 
 
 class Exploding:
