@@ -151,3 +151,40 @@ def test_a_killed_worker_is_retried_and_recorded_once(tmp_path, smoke, cache_dir
     assert sorted(ids) == sorted(e.id for e in subset.episodes)  # each exactly once
     assert len(out.read_text().splitlines()) == 4 and len(records) == 4
     assert all(r["error"] is None for r in records)
+
+
+class DiskFails:
+    """An agent whose reads fail as a broken disk's do (an OSError from inside `act`)."""
+
+    name = "disk-fails"
+
+    def __init__(self) -> None:
+        self.debug, self.timings = {}, {}
+
+    def reset(self, episode, context):
+        self.episode = episode
+
+    def act(self, observation):
+        if self.episode.id.endswith("s0"):
+            raise OSError("cannot read /nowhere/00001.png")
+        return np.array([0.05, 0.0])
+
+
+def test_eval_reports_errors_per_kind_and_exits_non_zero(tmp_path, smoke, cache_dir, capsys):
+    from pixelloop_bench.cli import main
+
+    subset = replace(smoke, episodes=smoke.episodes[:2])  # the oracle stage needs the steps
+    subset.save(tmp_path / "two.json")
+    agent = tmp_path / "disk.yaml"
+    agent.write_text(f"name: Disk\nagent: {__name__}:DiskFails\nmatcher: none\ndepth: gt\n")
+    args = ["--cache-dir", str(cache_dir), "eval", "--protocol", str(tmp_path / "two.json")]
+    args += ["--agents", str(agent), "--loops", "none", "--workers", "1", "--results"]
+    args += [str(tmp_path / "results"), "--run-id", "r", "--no-costmap-mae", "--no-loop-report"]
+    assert main(args) == 2
+    captured = capsys.readouterr()
+    assert "1 episode(s) failed for infrastructure reasons (not recorded" in captured.out
+    err = captured.err.strip().splitlines()[-1]  # after the progress bars: one line
+    assert err.startswith("pixelloop-bench: error: 1 episode(s) could not be run")
+    assert "cannot read" in err
+    records = load_records(tmp_path / "results" / "r" / "episodes.jsonl")
+    assert [r["episode"] for r in records] == [subset.episodes[1].id]  # the other one only

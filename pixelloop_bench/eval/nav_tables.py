@@ -232,7 +232,7 @@ def _ground_truth_matcher(name: str) -> bool:
     from pixelloop_bench.perception.registry import matcher_uses_ground_truth
 
     try:
-        return matcher_uses_ground_truth(name)
+        return bool(matcher_uses_ground_truth(name))
     except (ValueError, ImportError, TypeError):
         return False  # a matcher this process cannot build: its records say what it was
 
