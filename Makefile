@@ -13,7 +13,7 @@ setup:
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet $(TORCH)
-	$(BIN)/pip install --quiet -e '.[dev]'
+	$(BIN)/pip install --quiet -e '.[dev,pinned]'
 	@$(BIN)/python -c "import torch, pixelloop_bench; print('torch', torch.__version__, '- pixelloop_bench', pixelloop_bench.__version__)"
 
 test:
