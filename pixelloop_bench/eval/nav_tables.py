@@ -54,7 +54,7 @@ def _frame(records: Iterable[dict], shortcut_only: bool) -> pd.DataFrame:
         df["privileged"].astype(bool)
         | (df["localization"] == "oracle")
         | (df["depth"] == "gt")
-        | df["matcher"].map(_ground_truth_matcher)
+        | df["matcher"].map(_ground_truth_matcher).astype(bool)  # bool even when empty
     )
     return df
 
