@@ -273,7 +273,7 @@ def test_agent_bench_calibration_image_gives_the_live_matcher_full_work():
 
 PARENT = """
 import multiprocessing, sys, time
-from pixelloop_bench.eval.runner import exit_with_parent
+from pixelloop_bench.eval.workers import exit_with_parent
 
 def sleep_forever():
     exit_with_parent(interval=0.1)
@@ -330,7 +330,7 @@ def test_workers_run_every_thread_pool_with_one_thread():
     import cv2
     from threadpoolctl import threadpool_info
 
-    from pixelloop_bench.eval.runner import init_worker_process, worker_context
+    from pixelloop_bench.eval.workers import init_worker_process, worker_context
 
     with ProcessPoolExecutor(1, worker_context(), initializer=init_worker_process) as pool:
         pools = pool.submit(threadpool_info).result()

@@ -12,7 +12,8 @@ from user_mesh import write_corridor_spec
 
 from pixelloop_bench.cli import main
 from pixelloop_bench.config import ConfigError
-from pixelloop_bench.mapping.route import FLOORS, RouteConfig, scaled_targets
+from pixelloop_bench.mapping.route import RouteConfig
+from pixelloop_bench.mapping.route_targets import FLOORS, scaled_targets
 from pixelloop_bench.protocol.schema import load_protocol
 from pixelloop_bench.scenes.scene import load_scene
 from pixelloop_bench.scenes.spec import load_spec

@@ -22,7 +22,8 @@ import numpy as np
 
 from pixelloop_bench.agents.pixelloop import STAGES
 from pixelloop_bench.eval.pipeline import EvalOptions, agent_specs
-from pixelloop_bench.eval.runner import EpisodeRunner, single_threaded
+from pixelloop_bench.eval.runner import EpisodeRunner
+from pixelloop_bench.eval.workers import single_threaded
 from pixelloop_bench.protocol.schema import load_protocol
 
 SIM_STAGES = ("render", "sensor")

@@ -10,7 +10,8 @@ from dataclasses import replace
 import numpy as np
 
 from pixelloop_bench.agents.registry import load_agent_spec
-from pixelloop_bench.eval.runner import EpisodeRunner, single_threaded
+from pixelloop_bench.eval.runner import EpisodeRunner
+from pixelloop_bench.eval.workers import single_threaded
 from pixelloop_bench.protocol.schema import load_protocol
 
 FLAT = 0.10  # the last tenth's median RSS may exceed the second tenth's by this share

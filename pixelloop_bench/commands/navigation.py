@@ -208,18 +208,25 @@ def _one_episode_args(p: argparse.ArgumentParser, protocol: str, example: str, l
     p.add_argument("--localization", default=None)
 
 
-def cmd_tables(args: argparse.Namespace) -> int:
-    """Rewrite a run's navigation tables (nav.md, nav.csv) from its episodes.jsonl."""
-    from pixelloop_bench.eval.nav_report import records_title, write_nav_tables
+def _run_records(folder: str) -> tuple[Path, list[dict]]:
+    """A run folder and its episode records; a one-line error when it has none."""
     from pixelloop_bench.eval.runner import load_records
 
-    run = Path(args.run)
+    run = Path(folder)
     path = run / "episodes.jsonl"
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no episode records (expected a run folder of eval)")
     records = load_records(path)
     if not records:
         raise ValueError(f"{path}: no episode records in the file")
+    return run, records
+
+
+def cmd_tables(args: argparse.Namespace) -> int:
+    """Rewrite a run's navigation tables (nav.md, nav.csv) from its episodes.jsonl."""
+    from pixelloop_bench.eval.nav_report import records_title, write_nav_tables
+
+    run, records = _run_records(args.run)
     table = write_nav_tables(records, run, args.title or records_title(records))
     print(table.to_string(index=False))
     print(f"written to {run / 'nav.md'}, nav.csv and nav_gains.csv")
@@ -230,15 +237,8 @@ def cmd_report(args: argparse.Namespace) -> int:
     """Rebuild a run's report.md and its plots from its episodes.jsonl."""
     from pixelloop_bench.eval.nav_report import records_title
     from pixelloop_bench.eval.run_report import headline_table, write_report
-    from pixelloop_bench.eval.runner import load_records
 
-    run = Path(args.run)
-    path = run / "episodes.jsonl"
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no episode records (expected a run folder of eval)")
-    records = load_records(path)
-    if not records:
-        raise ValueError(f"{path}: no episode records in the file")
+    run, records = _run_records(args.run)
     report = write_report(run, records, args.title or records_title(records))
     print(headline_table(records).to_string(index=False))
     print(f"report: {report}")

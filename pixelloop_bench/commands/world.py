@@ -62,7 +62,7 @@ def map_run_summary(name: str, sensor, cache_dir=None) -> str:
 def cmd_map_run(args: argparse.Namespace) -> int:
     """Build (or reuse) the scenes' mapping runs, in parallel over scenes with `--workers`,
     and print their figures in scene order."""
-    from pixelloop_bench.eval.runner import map_in_workers
+    from pixelloop_bench.eval.workers import map_in_workers
 
     calls = [(name, common.sensor_settings(args), args.cache_dir) for name in args.scene]
     for line in map_in_workers(map_run_summary, calls, min(args.workers, len(calls))):

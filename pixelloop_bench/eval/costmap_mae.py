@@ -130,7 +130,7 @@ def costmap_mae(
         for message in messages:
             log(message)
 
-    from pixelloop_bench.eval.runner import map_in_workers
+    from pixelloop_bench.eval.workers import map_in_workers
 
     for result in map_in_workers(scene_scores, args, min(workers, len(args)), **extra):
         collect(result)

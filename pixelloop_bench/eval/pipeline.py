@@ -22,9 +22,9 @@ from pixelloop_bench.eval.run_report import PROVENANCE, headline_table, provenan
 from pixelloop_bench.eval.runner import (
     config_key,
     load_records,
-    map_in_workers,
     run_sweep,
 )
+from pixelloop_bench.eval.workers import map_in_workers
 from pixelloop_bench.io import atomic_write_text
 from pixelloop_bench.protocol.schema import Protocol, load_protocol
 

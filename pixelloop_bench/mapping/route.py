@@ -26,21 +26,6 @@ class RouteError(RuntimeError):
     """The planner could not meet the route's constraints."""
 
 
-# A user scene this large (navigable m^2) or larger gets the benchmark's route; a smaller one
-# gets targets scaled down with its area, but never below the tiny CI scenes' (FLOORS).
-REFERENCE_AREA = 150.0
-SCALED = ("min_length", "max_length", "min_frames", "max_frames")
-SCALED_COUNTS = ("min_subtrajectories", "min_revisits")
-FLOORS = dict(
-    min_length=10.0,
-    max_length=35.0,
-    min_frames=30,
-    max_frames=140,
-    min_subtrajectories=2,
-    min_revisits=2,
-)
-
-
 @dataclass(frozen=True)
 class RouteConfig:
     """What a mapping route must achieve; defaults are the benchmark's."""
@@ -88,8 +73,10 @@ class RouteConfig:
     def for_scene(cls, scene: Scene, **overrides) -> RouteConfig:
         """The route of a scene: the benchmark's for its own splits, the CI one for the tiny
         scenes, and for a user's scene targets scaled with its navigable area (see
-        `scaled_targets`); the spec's `route:` block and `overrides` come last."""
+        `route_targets.scaled_targets`); the spec's `route:` block and `overrides` come last."""
         if scene.split == "user":
+            from pixelloop_bench.mapping.route_targets import scaled_targets
+
             base = scaled_targets(scene.navgrid.area())
         else:
             base = dataclasses.asdict(cls.for_split(scene.split))
@@ -97,20 +84,6 @@ class RouteConfig:
             return cls(**{**base, **scene.route_overrides, **overrides})
         except ValueError as exc:
             raise ValueError(f"scene {scene.name}: route: {exc}") from exc
-
-
-def scaled_targets(area: float) -> dict:
-    """The benchmark route's length, frame, sub-trajectory and revisit targets scaled by
-    area / REFERENCE_AREA (at most 1), each at least its FLOORS value."""
-    bench = RouteConfig()
-    scale = min(1.0, max(area, 0.0) / REFERENCE_AREA)
-    out = dataclasses.asdict(bench)
-    for name in SCALED:
-        value = getattr(bench, name) * scale
-        out[name] = max(FLOORS[name], round(value) if name.endswith("frames") else value)
-    for name in SCALED_COUNTS:
-        out[name] = max(FLOORS[name], round(getattr(bench, name) * scale))
-    return out
 
 
 @dataclass(frozen=True)
