@@ -245,8 +245,8 @@ def done_episodes(path: Path, key: str, retry_errors: bool = True) -> set[str]:
 
 
 # further rounds for the episodes that failed for such a reason; while a round records
-# something (a killed worker takes the episodes pending in its pool down with it), more
-# rounds follow, up to MAX_ROUNDS in all
+# something or loses its pool (a killed worker takes the episodes pending in its pool down
+# with it, so which one killed it is unknown), more rounds follow, up to MAX_ROUNDS in all
 INFRASTRUCTURE_RETRIES = 1
 MAX_ROUNDS = 8
 
@@ -299,17 +299,18 @@ def run_sweep(
         failures: dict[str, str] = {}
         pending = episodes
         for round_ in range(MAX_ROUNDS):
-            retry, recorded = [], 0
+            retry, recorded, broke = [], 0, False
             for episode, result in _results(pending, spec, protocol, workers, cache_dir):
                 if isinstance(result, BaseException):
                     failures[episode.id] = first_line(result.__cause__ or result)
                     retry.append(episode)
+                    broke |= isinstance(result, BrokenProcessPool)
                 else:
                     failures.pop(episode.id, None)
                     record([result])
                     recorded += 1
             pending = retry
-            if not pending or (round_ >= INFRASTRUCTURE_RETRIES and not recorded):
+            if not pending or (round_ >= INFRASTRUCTURE_RETRIES and not recorded and not broke):
                 break
     bar.close()
     if failures:
